@@ -41,12 +41,7 @@ def test_every_observable_has_a_documented_null():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("observable", sorted(OBSERVABLES))
-def test_documented_null_holds_its_level_on_dependent_noise(p_values, observable, request):
-    if observable == "rut_increment":
-        # known shortfall: 26 intervals per path, rotated in time together (one circular shift of an open
-        # line): a smooth series in time is broken at the wrap-around, and 100 noise folders gave 12 % at
-        # alpha = 0.05 (bound 11 %); at 0.01 it reports nothing (52 arrangements: the smallest p is ~0.02)
-        request.applymarker(pytest.mark.xfail(reason="rotation of a short open line: 12 % at 0.05", strict=False))
+def test_documented_null_holds_its_level_on_dependent_noise(p_values, observable):
     p = p_values[observable].dropna()
     for a in ALPHAS:
         hits = int((p <= a + 1e-12).sum())

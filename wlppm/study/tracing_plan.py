@@ -67,7 +67,10 @@ class NullScheme:
     """The null of one observable's trace and the grouping of its rows for held-out scores.
 
     ``scheme``: the `trace` null; ``order``: the index level rows are ordered by along each group's line or
-    lap; ``units``/``time``: index levels of a panel; ``unit_scheme``: how whole units move; ``weighting``:
+    lap; ``units``/``time``: index levels of a panel; ``unit_scheme``: how whole units move; ``time_scheme``:
+    how a panel's epochs are rearranged (``block`` or ``spectral``, `wlppm.validation.nulls`); ``skip_first``:
+    the first so many positions of every line along ``order`` are left out of the trace (a start-up regime
+    with its own noise, such as bedding-in; said in the null's description); ``weighting``:
     ``"none"``, ``"by:<level>"`` (each row weighted by 1 / the residual variance of its class about the class
     mean: studentised rows) ; ``demean``: index levels whose cells the residual and candidates are centred in
     (two-way panel: what is common to a wheel path at an epoch is not tested); ``holdout``: how rows are grouped
@@ -83,6 +86,8 @@ class NullScheme:
     unit_scheme: str = "exchangeable"
     weighting: str = "none"
     demean: tuple | None = None
+    time_scheme: str = "block"
+    skip_first: int = 0
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -104,13 +109,20 @@ NULL_SCHEMES = {
     "rut_depth": NullScheme("rotation", "station", "segment", _LAP),
     "rut_increment": NullScheme(
         "panel", "cycles_from", "level:cycles_from",
-        "successive intervals are a time series that the wheel paths share (a smooth hidden series in time, a "
-        "high-leverage bedding-in interval): the intervals of both paths are rearranged together by one circular "
-        "block permutation in time (block length from the residual's autocorrelation; with fewer than 50 "
-        "intervals a rotation), each path's series kept whole and the paths kept aligned, so a hidden series "
-        "common to both is kept; the intervals carry the same measurement noise (a difference of two epochs' "
-        "means), so rows are not weighted; influential intervals (Cook's distance) are reported and the trace "
-        "repeated without them", units=("wheel_path",), time="cycles_from"),
+        "successive intervals are a short time series (26 per path at CAPTIF) that the wheel paths share (a "
+        "smooth hidden series in time): each path's series of intervals is rearranged by random sign flips of "
+        "its cosine-transform coefficients, the same flips for both paths (phase-randomised surrogates in the "
+        "DCT basis, Theiler et al. 1992; Prichard & Theiler 1994), so each surrogate keeps the residual's own "
+        "power spectrum (its smoothness in time) and the correlation between the paths, and a smooth candidate "
+        "such as a temperature is tested against equally smooth rearrangements. A block or rotation scheme "
+        "needs blocks of many rows on such a series and then has too few arrangements (a rotation of 26: 12 % "
+        "false positives at alpha 0.05 on smooth noise, no p below 0.02); the flips have 2^24 and hold the level "
+        "on smooth, AR(1) and random-walk noise. The first interval (bedding-in) is left out: it carries its own, "
+        "larger noise and is a high-leverage row for every candidate of the cycles, and a flip would spread its "
+        "noise over the series (tests/test_residual_nulls.py); the other intervals carry the same measurement "
+        "noise (a difference of two epochs' means), so rows are not weighted; influential intervals (Cook's "
+        "distance) are reported and the trace repeated without them",
+        units=("wheel_path",), time="cycles_from", time_scheme="spectral", skip_first=1),
     "strains": NullScheme(
         "exchangeable", None, "level:wheel_path+station",
         "one reading per gauge at one epoch, gauges at separate stations: exchangeable rows; the gauge types "
@@ -145,6 +157,7 @@ def trace_keywords(scheme: NullScheme, index: pd.Index, residual: pd.Series) -> 
         kw["units"] = pd.Series(list(zip(*(_level(index, u) for u in scheme.units))), index=index).astype(str)
         kw["time"] = pd.Series(_level(index, scheme.time), index=index)
         kw["unit_scheme"] = scheme.unit_scheme
+        kw["time_scheme"] = scheme.time_scheme
         if len(scheme.units) > 1:  # station x epoch: a station's rows are influential together
             kw["influence_by"] = kw["units"]
     if scheme.weighting.startswith("by:"):
@@ -188,9 +201,24 @@ def trace_observable(residual: pd.Series, basic: pd.DataFrame, observable: str, 
     the candidates traced)."""
     scheme = NULL_SCHEMES[observable]
     cand = systematic_candidates(basic, observable) if systematic else basic
+    attrs = dict(cand.attrs)
+    skipped = ""
+    if scheme.skip_first:
+        keep = ~start_up(basic.index, scheme)
+        skipped = (f"; the first {scheme.skip_first} position(s) of each line along {scheme.order} left out "
+                   f"(start-up regime: {int((~keep).sum())} row(s))")
+        residual, cand = residual[keep], cand[keep]
     if scheme.demean:
-        attrs = dict(cand.attrs)
         residual, cand = demean(residual, scheme.demean), demean(cand, scheme.demean)
-        cand.attrs.update(attrs)
-    kw = trace_keywords(scheme, basic.index, residual)
-    return trace(residual, cand, **kw, **trace_kwargs), residual, cand
+    cand.attrs.update(attrs)
+    kw = trace_keywords(scheme, cand.index, residual)
+    table = trace(residual, cand, **kw, **trace_kwargs)
+    table.attrs["null_description"] += skipped
+    return table, residual, cand
+
+
+def start_up(index: pd.Index, scheme: NullScheme) -> np.ndarray:
+    """Whether each row is among the first `scheme.skip_first` positions along `scheme.order` of its wheel
+    path (the rows `trace_observable` leaves out)."""
+    pos = pd.Series(_level(index, scheme.order)).groupby(_level(index, "wheel_path")).rank(method="dense")
+    return (pos <= scheme.skip_first).to_numpy()

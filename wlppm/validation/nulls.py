@@ -16,11 +16,28 @@ and only its alignment with the candidates is broken:
                   circular blocks, used here for a permutation rather than a bootstrap). Dependence within a
                   block is kept; with one block (block length ≥ rows) it is a rotation, with blocks of one row
                   an exchangeable permutation.
+``spectral``      each group is an ordered open line: random sign flips of the coefficients of its orthonormal
+                  DCT-II (the even extension's Fourier series), the mean (coefficient 0) kept. The surrogate has
+                  the line's own power spectrum, so a smooth residual stays exactly as smooth and only its
+                  alignment with the candidates is random: phase-randomised surrogates (Theiler, Eubank, Longtin,
+                  Galdrikian & Farmer 1992, Physica D 58, 77-94) in the cosine basis, which has no wrap-around
+                  jump at the ends of an open line (the end-point artefact of Fourier surrogates, Schreiber &
+                  Schmitz 2000, Physica D 142, 346-382). The DCT-II is asymptotically the eigenbasis of a
+                  stationary covariance (Ahmed, Natarajan & Rao 1974; exactly so for a Gaussian series with the
+                  reflected boundary), whose coefficients are then independent and symmetric about zero, so every
+                  sign pattern is equally likely under the null: the test is exact there (the randomisation
+                  hypothesis, Hoeffding 1952) and, unlike a block scheme, needs no block length and reaches small
+                  p-values on short lines (2^(n−1) patterns). Rows must carry the same noise variance along the
+                  line: a flip spreads one noisy row over the line (leave out a start-up row that is noisier).
 ``panel``         unit × time rows (station × epoch, section × year): each draw moves whole units (each
                   unit's series intact; exchangeable, rotated round a lap or block-permuted along a line, within
                   their group) and rearranges the time axis by one circular block permutation applied to every
-                  unit alike. A smooth hidden field over the units and a smooth hidden series in time are both
-                  kept, and so is any correlation between units at one time.
+                  unit alike (``time_scheme="block"``), or by one set of DCT sign flips applied to every unit's
+                  series alike (``time_scheme="spectral"``: the flips act on the vector of the units'
+                  coefficients at each frequency, so the correlation between units at one time is kept, as in
+                  multivariate surrogates, Prichard & Theiler 1994, Phys. Rev. Lett. 73, 951). A smooth hidden
+                  field over the units and a smooth hidden series in time are both kept, and so is any
+                  correlation between units at one time.
 
 The block length, unless given, comes from the residual's autocorrelation (`block_length`): the shortest
 block that keeps the shortfall of the null variance within 5 %, with the autocorrelation estimated by the
@@ -34,9 +51,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.fft import dct, idct
 
-SCHEMES = ("exchangeable", "within", "rotation", "block", "panel")
+SCHEMES = ("exchangeable", "within", "rotation", "block", "spectral", "panel")
 UNIT_SCHEMES = ("exchangeable", "rotation", "block")
+TIME_SCHEMES = ("block", "spectral")
 
 #: series shorter than this are rotated whole: their autocorrelation is too uncertain to rule dependence out
 #: (the band ±2 √(log10 n / n) of `block_length` is ±0.37 at n = 50)
@@ -160,6 +179,52 @@ def block_draws(rng: np.random.Generator, b: int, codes: np.ndarray, block: np.n
     return np.argsort(key, axis=1)
 
 
+class SpectralDraws:
+    """`b` spectral rearrangements of a residual: source rows ``rows`` (b, n) (whole units moved, or the
+    identity) and then random signs ``signs`` (b, n) of the orthonormal DCT-II coefficients of each line (the
+    rows ``starts[i] : starts[i] + sizes[i]``; coefficient k of a line at its row k, coefficient 0 kept +1).
+    ``apply(e)`` gives the (b, n) rearranged residuals; each is an orthogonal transform of `e`, so its sum of
+    squares is eᵀe, as for a permutation."""
+
+    def __init__(self, rows: np.ndarray, signs: np.ndarray, starts: np.ndarray, sizes: np.ndarray):
+        self.rows, self.signs, self.starts, self.sizes = rows, signs, np.asarray(starts), np.asarray(sizes)
+        self.shape = rows.shape
+
+    def apply(self, e: np.ndarray) -> np.ndarray:
+        E = np.asarray(e, float)[self.rows]
+        b, n = E.shape
+        if np.all(self.sizes == self.sizes[0]) and np.array_equal(self.starts, np.arange(0, n, self.sizes[0])):
+            shape = (b, self.sizes.size, int(self.sizes[0]))  # equal contiguous lines: one batched transform
+            C = dct(E.reshape(shape), type=2, norm="ortho", axis=2)
+            return idct(self.signs.reshape(shape) * C, type=2, norm="ortho", axis=2).reshape(b, n)
+        out = np.empty_like(E)
+        for s0, m in zip(self.starts, self.sizes):
+            seg = slice(int(s0), int(s0 + m))
+            out[:, seg] = idct(self.signs[:, seg] * dct(E[:, seg], type=2, norm="ortho", axis=1), type=2,
+                               norm="ortho", axis=1)
+        return out
+
+
+def rearranged(e: np.ndarray, draws) -> np.ndarray:
+    """The (b, n) rearranged residuals of a chunk of draws: source rows (a permutation scheme) or
+    `SpectralDraws`."""
+    return draws.apply(e) if isinstance(draws, SpectralDraws) else e[draws]
+
+
+def _random_signs(rng: np.random.Generator, b: int, sizes: np.ndarray) -> np.ndarray:
+    """(b, Σ sizes) random ±1 per coefficient of each line, coefficient 0 (the line's mean) kept +1."""
+    signs = rng.choice(np.array([-1.0, 1.0]), size=(b, int(np.sum(sizes))))
+    signs[:, np.concatenate([[0], np.cumsum(sizes)[:-1]])] = 1.0
+    return signs
+
+
+def _every_sign(sizes) -> np.ndarray:
+    """Every sign pattern of the coefficients of lines of `sizes` (coefficient 0 of each kept +1)."""
+    per_line = [np.array([(1.0,) + combo for combo in itertools.product((1.0, -1.0), repeat=int(m) - 1)])
+                for m in sizes]
+    return np.array([np.concatenate(c) for c in itertools.product(*per_line)])
+
+
 def _enumerate_groups(codes: np.ndarray, per_group) -> np.ndarray:
     """Every combination of per-group arrangements (`per_group(size)` lists one group's local orders) as
     (N, n) source rows."""
@@ -174,13 +239,15 @@ class Null:
 
     ``codes``: base-model group of each row (0, 1, …, contiguous); ``block``: block length per group (1 =
     exchangeable, the group size = rotation); for a panel ``panel = (unit_codes, unit_block, n_times,
-    time_block)`` with rows ordered unit-major (row = unit · n_times + time)."""
+    time_block)`` with rows ordered unit-major (row = unit · n_times + time). ``spectral``: the lines (each
+    group, or for a panel the time axis) get DCT sign flips instead of blocks (`SpectralDraws`)."""
 
     scheme: str
     codes: np.ndarray
     block: np.ndarray
     description: str
     panel: tuple | None = None
+    spectral: bool = False
 
     @property
     def log10_size(self) -> float:
@@ -190,24 +257,55 @@ class Null:
             # a rotation of a one-block group has n offsets; otherwise offsets × orders of the blocks
             return float(sum(math.log10(s) if k == 1 else min(math.lgamma(s + 1), math.log(s) + math.lgamma(k + 1)) / math.log(10)
                              for s, k in zip(sizes, nb)))
+        flips = lambda sizes: float(np.sum(np.asarray(sizes) - 1)) * math.log10(2.0)
         if self.panel is None:
-            return blocks(np.bincount(self.codes), self.block)
+            sizes = np.bincount(self.codes)
+            return flips(sizes) if self.spectral else blocks(sizes, self.block)
         unit_codes, unit_block, n_times, time_block = self.panel
-        return blocks(np.bincount(unit_codes), unit_block) + blocks(np.array([n_times]), np.array([time_block]))
+        return blocks(np.bincount(unit_codes), unit_block) + (
+            flips([n_times]) if self.spectral else blocks(np.array([n_times]), np.array([time_block])))
 
-    def draws(self, rng: np.random.Generator, b: int) -> np.ndarray:
-        """(b, n) source rows of `b` random arrangements."""
+    def _lines(self):
+        """(starts, sizes) of the lines the spectral flips act on: each group, or each unit of a panel."""
         if self.panel is None:
+            return _group_starts(self.codes)
+        n_units, n_times = self.panel[0].size, self.panel[2]
+        return np.arange(n_units) * n_times, np.full(n_units, n_times)
+
+    def draws(self, rng: np.random.Generator, b: int):
+        """(b, n) source rows of `b` random arrangements (`SpectralDraws` for a spectral scheme)."""
+        if self.panel is None:
+            if self.spectral:
+                starts, sizes = self._lines()
+                rows = np.array(np.broadcast_to(np.arange(self.codes.size), (b, self.codes.size)))
+                return SpectralDraws(rows, _random_signs(rng, b, sizes), starts, sizes)
             return block_draws(rng, b, self.codes, self.block)
         unit_codes, unit_block, n_times, time_block = self.panel
         units = block_draws(rng, b, unit_codes, unit_block)
+        if self.spectral:  # whole units moved, then one sign pattern for every unit's series
+            rows = (units[:, :, None] * n_times + np.arange(n_times)[None, None, :]).reshape(b, -1)
+            signs = np.tile(_random_signs(rng, b, np.array([n_times])), (1, unit_codes.size))
+            return SpectralDraws(rows, signs, *self._lines())
         times = block_draws(rng, b, np.zeros(n_times, int), np.array([time_block]))
         return (units[:, :, None] * n_times + times[:, None, :]).reshape(b, -1)
 
-    def enumerate(self, limit: int) -> np.ndarray | None:
+    def enumerate(self, limit: int):
         """Every arrangement as (N, n) source rows when the scheme is a rotation or an exchangeable permutation
-        (within groups) with at most `limit` of them, else None (then p-values are Monte Carlo)."""
-        if self.panel is not None or self.log10_size > math.log10(max(limit, 1)):
+        (within groups) with at most `limit` of them, or every sign pattern of a spectral scheme whose units
+        do not move; else None (then p-values are Monte Carlo)."""
+        if self.log10_size > math.log10(max(limit, 1)):
+            return None
+        if self.spectral:
+            if self.panel is not None and np.any(np.bincount(self.panel[0]) > 1):
+                return None
+            starts, sizes = self._lines()
+            if self.panel is None:
+                signs = _every_sign(sizes)
+            else:
+                signs = np.tile(_every_sign([self.panel[2]]), (1, sizes.size))
+            rows = np.array(np.broadcast_to(np.arange(self.codes.size), signs.shape))
+            return SpectralDraws(rows, signs, starts, sizes)
+        if self.panel is not None:
             return None
         sizes = np.bincount(self.codes)
         block = np.minimum(np.maximum(self.block, 1), sizes)
@@ -231,8 +329,11 @@ def _group_blocks(scheme: str, sizes: np.ndarray, residual, codes, length) -> tu
     return np.full(sizes.size, length), "circular block permutation of each ordered line, " + why
 
 
+SPECTRAL_TEXT = "random sign flips of the DCT-II coefficients (mean kept)"
+
+
 def make_null(scheme: str, codes: np.ndarray, residual: np.ndarray, *, length=None, panel=None,
-              unit_scheme: str = "exchangeable") -> Null:
+              unit_scheme: str = "exchangeable", time_scheme: str = "block") -> Null:
     """The null of `scheme` for rows laid out by group (`codes`, contiguous, rows in order along each group's
     line or lap); `residual` (same layout) sets the automatic block length.
 
@@ -240,14 +341,19 @@ def make_null(scheme: str, codes: np.ndarray, residual: np.ndarray, *, length=No
     `unit_groups` the group of each unit. Units move within their group by `unit_scheme`; the time axis by one
     circular block permutation whose length is the larger of the Politis-White lengths of the common series
     (the mean over units) and of the units' own series (less the common one), so both a hidden series shared by
-    all units and each unit's own persistence are kept. `length`: None (automatic), an int, or for a panel
-    a pair (units, epochs)."""
+    all units and each unit's own persistence are kept; with ``time_scheme="spectral"`` by one set of DCT sign
+    flips for every unit instead (no block length). `length`: None (automatic), an int, or for a panel a pair
+    (units, epochs)."""
     if scheme not in SCHEMES:
         raise ValueError(f"null={scheme!r}: expected one of {', '.join(SCHEMES)}")
+    if time_scheme not in TIME_SCHEMES:
+        raise ValueError(f"time_scheme={time_scheme!r}: expected one of {', '.join(TIME_SCHEMES)}")
     codes = np.asarray(codes, int)
     sizes = np.bincount(codes)
     if isinstance(length, str) and length == "auto":
         length = None
+    if scheme == "spectral":
+        return Null(scheme, codes, sizes.copy(), f"{SPECTRAL_TEXT} of each ordered line", spectral=True)
     if scheme != "panel":
         block, why = _group_blocks(scheme, sizes, residual, codes, length)
         return Null(scheme, codes, block, why)
@@ -257,7 +363,10 @@ def make_null(scheme: str, codes: np.ndarray, residual: np.ndarray, *, length=No
     n_units = unit_groups.size
     grid = np.asarray(residual, float).reshape(n_units, n_times)
     l_units, l_time = length if isinstance(length, (tuple, list)) else (length, length)
-    if l_time is None:
+    spectral = time_scheme == "spectral"
+    if spectral:
+        l_time, why_t = n_times, f"epochs: one set of {SPECTRAL_TEXT} of every unit's series of {n_times}"
+    elif l_time is None:
         common = grid.mean(axis=0)
         l_common = block_length(common)[0]
         l_own = block_length((grid - common).ravel(), np.repeat(np.arange(n_units), n_times))[0]
@@ -268,4 +377,5 @@ def make_null(scheme: str, codes: np.ndarray, residual: np.ndarray, *, length=No
         why_t = f"epochs: circular blocks of {int(l_time)} of {n_times} (given)"
     u_block, why_u = _group_blocks(unit_scheme, np.bincount(unit_groups), grid.mean(axis=1), unit_groups, l_units)
     text = f"panel of {n_units} units x {n_times} epochs; whole units {why_u}; {why_t}"
-    return Null("panel", codes, np.ones(sizes.size, int), text, panel=(unit_groups, u_block, n_times, int(l_time)))
+    return Null("panel", codes, np.ones(sizes.size, int), text, panel=(unit_groups, u_block, n_times, int(l_time)),
+                spectral=spectral)

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 
 from wlppm.validation.errors import _align, _as_series, _numeric
-from wlppm.validation.nulls import SCHEMES, Null, make_null
+from wlppm.validation.nulls import SCHEMES, Null, make_null, rearranged
 
 # --------------------------------------------------------------------------------------------------------------
 
@@ -289,8 +289,8 @@ def _step(e: np.ndarray, Z: np.ndarray, Q: np.ndarray, arrangements, exact: bool
     exceed = np.zeros(Z.shape[1])
     total = 0
     for idx in arrangements():
-        E = e[idx]
-        den = ee - np.sum((E @ Q) ** 2, axis=1)  # every arrangement is a permutation: ΣE² = eᵀe
+        E = rearranged(e, idx)
+        den = ee - np.sum((E @ Q) ** 2, axis=1)  # every arrangement is orthogonal (a permutation): ΣE² = eᵀe
         t_max = np.max((E @ Z) ** 2, axis=1) / np.maximum(den, 1e-300)
         exceed += np.sum(t_max[:, None] >= t_obs[None, :] * (1 - 1e-10), axis=0)
         total += idx.shape[0]
@@ -521,7 +521,7 @@ def _without_influential(table, infl: pd.DataFrame, residual, candidates, kwargs
 def trace(residual, candidates: pd.DataFrame, seed: int = 0, n_permutations: int = 1999, alpha: float = 0.05,
           groups=None, cyclic: bool = False, alias_threshold: float = 0.7, max_missing: float = 0.25,
           max_steps: int | None = None, *, null: str | None = None, order=None, units=None, time=None,
-          unit_scheme: str = "exchangeable", block_length=None, weights=None, studentize: str | None = None,
+          unit_scheme: str = "exchangeable", time_scheme: str = "block", block_length=None, weights=None, studentize: str | None = None,
           influence: bool = True, cook_threshold: float | None = None, influence_by=None) -> pd.DataFrame:
     """Rank candidate explanations of a residual by the share of its variance each explains, with family-wise
     permutation p-values under a null that respects the dependence between rows.
@@ -543,9 +543,12 @@ def trace(residual, candidates: pd.DataFrame, seed: int = 0, n_permutations: int
       - ``block``: each group an ordered open line in `order` (epochs, intervals, distance): circular block
         permutations, blocks from the residual's autocorrelation (`nulls.block_length`) or `block_length`:
         a smooth hidden series in time, an AR process along a line;
+      - ``spectral``: each group an ordered open line in `order`: random sign flips of its DCT coefficients
+        (the line's own power spectrum kept, no block length; short lines reach small p-values);
       - ``panel``: `units` × `time` rows (station × epoch): whole units moved (`unit_scheme` exchangeable,
         rotation or block, in `order`, within `groups`) and the epochs by one circular block permutation for
-        all units: a hidden field over the units and a hidden series in time at once.
+        all units (`time_scheme` "block") or one set of DCT sign flips for all units ("spectral"): a hidden
+        field over the units and a hidden series in time at once.
     A scheme with at most `n_permutations` arrangements is enumerated: exact p-values.
 
     Parameters (per-row ones: a Series on the candidates' index, a column name of `candidates` or an array)
@@ -576,13 +579,14 @@ def trace(residual, candidates: pd.DataFrame, seed: int = 0, n_permutations: int
                "influence_by": influence_by}
     r, weighting = _setup(residual, candidates, scheme, max_missing, studentize, per_row)
     base = _base_model(r)
-    nul = make_null(scheme, r.codes, base.e, length=block_length, panel=r.panel, unit_scheme=unit_scheme)
+    nul = make_null(scheme, r.codes, base.e, length=block_length, panel=r.panel, unit_scheme=unit_scheme,
+                    time_scheme=time_scheme)
     table = _rank(r, base, nul, int(seed), int(n_permutations), alpha, max_steps, alias_threshold, cook_threshold)
     table.attrs.update(grouped=groups is not None, cyclic=scheme == "rotation", null=scheme, weighting=weighting)
     if influence:
         kwargs = dict(seed=seed, n_permutations=n_permutations, alpha=alpha, alias_threshold=alias_threshold,
                       max_missing=max_missing, max_steps=max_steps, null=scheme, unit_scheme=unit_scheme,
-                      block_length=block_length, studentize=studentize, cook_threshold=cook_threshold,
+                      time_scheme=time_scheme, block_length=block_length, studentize=studentize, cook_threshold=cook_threshold,
                       **{k: r.aligned[k] for k in per_row})
         _without_influential(table, table.attrs["influence"], _as_series(residual, "residual", candidates.index),
                              candidates, kwargs)
@@ -596,7 +600,7 @@ def _setup(residual, candidates, scheme: str, max_missing: float, studentize, pe
     n = len(r.labels)
     if n < 4:
         raise ValueError(f"only {n} row(s) have a finite residual and every usable candidate; trace needs at least 4")
-    if scheme in ("rotation", "block", "panel") and n < r.n_finite:
+    if scheme in ("rotation", "block", "spectral", "panel") and n < r.n_finite:
         r.messages.append(f"{scheme}: {r.n_finite - n} row(s) with a finite residual left out, so the lines are "
                           "rearranged without them")
     if scheme == "rotation" and np.bincount(r.codes).min() < 4:

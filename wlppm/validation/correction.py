@@ -43,7 +43,9 @@ _MONOTONE_KNOTS = 6
 
 
 # --------------------------------------------------------------------------------------------------------------
-# families: fit(x, y, w) -> (predict, parameters) for one candidate x
+# families: prepare(x, w) -> fit(y) -> (predict, parameters) for one candidate x. What depends on x and the
+# weights only (break grids, sorted orders, spline bases) is made once, so backfitting, which refits each
+# candidate's part to a new partial residual on every pass, does not redo it.
 
 
 def _wls(A: np.ndarray, y: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, float]:
@@ -52,75 +54,102 @@ def _wls(A: np.ndarray, y: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, float
     return beta, float(np.sum(w * (y - A @ beta) ** 2))
 
 
-def _fit_constant(x, y, w):
-    a = float(np.sum(w * y) / np.sum(w))
-    return (lambda v: np.full(len(v), a)), {"a": a}
+def _prep_constant(x, w):
+    def fit(y):
+        a = float(np.sum(w * y) / np.sum(w))
+        return (lambda v: np.full(len(v), a)), {"a": a}
+    return fit
 
 
-def _fit_linear(x, y, w):
-    beta, _ = _wls(np.column_stack([np.ones(len(y)), x]), y, w)
-    return (lambda v: beta[0] + beta[1] * v), {"a": float(beta[0]), "b": float(beta[1])}
+def _prep_linear(x, w):
+    A = np.column_stack([np.ones(len(x)), x])
+
+    def fit(y):
+        beta, _ = _wls(A, y, w)
+        return (lambda v: beta[0] + beta[1] * v), {"a": float(beta[0]), "b": float(beta[1])}
+    return fit
 
 
-def _fit_power(x, y, w):
+def _prep_power(x, w):
     if np.any(x <= 0):
         raise ValueError("power: the candidate is not positive")
     x_ref = float(np.exp(np.mean(np.log(x))))
     u = np.log(x / x_ref)
     design = lambda c, uu: np.column_stack([np.ones(len(uu)), np.exp(c * uu)])
-    res = optimize.minimize_scalar(lambda c: _wls(design(c, u), y, w)[1] if abs(c) > 1e-6 else np.inf,
-                                   bounds=(-4.0, 4.0), method="bounded", options={"xatol": 1e-4})
-    c = float(res.x)
-    beta, _ = _wls(design(c, u), y, w)
-    return (lambda v: design(c, np.log(np.asarray(v) / x_ref)) @ beta), {
-        "a": float(beta[0]), "b": float(beta[1]), "c": c, "x_ref": x_ref}
+
+    def fit(y):
+        res = optimize.minimize_scalar(lambda c: _wls(design(c, u), y, w)[1] if abs(c) > 1e-6 else np.inf,
+                                       bounds=(-4.0, 4.0), method="bounded", options={"xatol": 1e-4})
+        c = float(res.x)
+        beta, _ = _wls(design(c, u), y, w)
+        return (lambda v: design(c, np.log(np.asarray(v) / x_ref)) @ beta), {
+            "a": float(beta[0]), "b": float(beta[1]), "c": c, "x_ref": x_ref}
+    return fit
 
 
-def _simple_rss(Z: np.ndarray, y: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Weighted RSS of y on (1, z) for every column z of Z at once (closed form of a simple regression)."""
+def _simple_rss_prep(Z: np.ndarray, w: np.ndarray):
+    """Weighted RSS of y on (1, z) for every column z of Z at once (closed form of a simple regression), as a
+    function of y; the centred columns and their weighted sums of squares are made once."""
     sw = w.sum()
-    my, mz = (w @ y) / sw, (w @ Z) / sw
-    szz = w @ (Z - mz) ** 2
-    szy = (w * (y - my)) @ (Z - mz)
-    syy = float(w @ (y - my) ** 2)
-    return syy - np.where(szz > 0, szy**2 / np.where(szz > 0, szz, 1.0), 0.0)
+    mz = (w @ Z) / sw
+    Zc = Z - mz
+    szz = w @ Zc**2
+
+    def rss(y):
+        my = (w @ y) / sw
+        szy = (w * (y - my)) @ Zc
+        syy = float(w @ (y - my) ** 2)
+        return syy - np.where(szz > 0, szy**2 / np.where(szz > 0, szz, 1.0), 0.0)
+    return rss
 
 
-def _fit_step(x, y, w):
+def _prep_step(x, w):
     """a + b [x > k] at the best split between sorted distinct values inside the break quantiles: the RSS of
     a two-level weighted mean for every split at once from cumulative sums."""
     o = np.argsort(x, kind="stable")
-    xs, ys, ws = x[o], y[o], w[o]
-    cw, cy = np.cumsum(ws), np.cumsum(ws * ys)
+    xs, ws = x[o], w[o]
+    cw = np.cumsum(ws)
     split = np.flatnonzero(xs[1:] > xs[:-1])  # last row of the lower level
     lo, hi = np.quantile(x, _BREAK_RANGE)
     mids = (xs[split] + xs[split + 1]) / 2
     split = split[(mids >= lo) & (mids <= hi) & (cw[split] > 0) & (cw[-1] - cw[split] > 0)]
     if split.size == 0:
         raise ValueError("step: too few distinct values")
-    wl, sl = cw[split], cy[split]
-    gain = sl**2 / wl + (cy[-1] - sl) ** 2 / (cw[-1] - wl)
-    i = split[int(np.argmax(gain))]
-    k = float((xs[i] + xs[i + 1]) / 2)
-    a = float(cy[i] / cw[i])
-    b = float((cy[-1] - cy[i]) / (cw[-1] - cw[i])) - a
-    return (lambda v: a + b * (np.asarray(v) > k)), {"a": a, "b": b, "break": k}
+    wl = cw[split]
+
+    def fit(y):
+        cy = np.cumsum(ws * y[o])
+        sl = cy[split]
+        gain = sl**2 / wl + (cy[-1] - sl) ** 2 / (cw[-1] - wl)
+        i = split[int(np.argmax(gain))]
+        k = float((xs[i] + xs[i + 1]) / 2)
+        a = float(cy[i] / cw[i])
+        b = float((cy[-1] - cy[i]) / (cw[-1] - cw[i])) - a
+        return (lambda v: a + b * (np.asarray(v) > k)), {"a": a, "b": b, "break": k}
+    return fit
 
 
-def _fit_hinge(x, y, w):
+def _prep_hinge(x, w):
     """a + b max(0, s (x − k)): both sides s, the break k on a grid of 161 quantiles between the 10th and
     90th percentiles."""
     grid = np.unique(np.quantile(x, np.linspace(*_BREAK_RANGE, 161)))
-    best = None
-    for side in (1.0, -1.0):
-        rss = _simple_rss(np.maximum(0.0, side * (x[:, None] - grid[None, :])), y, w)
-        i = int(np.argmin(rss))
-        if best is None or rss[i] < best[0]:
-            best = (rss[i], side, float(grid[i]))
-    _, side, k = best
-    basis = lambda v: np.maximum(0.0, side * (np.asarray(v) - k))
-    beta, _ = _wls(np.column_stack([np.ones(len(y)), basis(x)]), y, w)
-    return (lambda v: beta[0] + beta[1] * basis(v)), {"a": float(beta[0]), "b": float(beta[1]), "break": k, "side": side}
+    sides = [(side, _simple_rss_prep(np.maximum(0.0, side * (x[:, None] - grid[None, :])), w))
+             for side in (1.0, -1.0)]
+    ones = np.ones(len(x))
+
+    def fit(y):
+        best = None
+        for side, rss_of in sides:
+            rss = rss_of(y)
+            i = int(np.argmin(rss))
+            if best is None or rss[i] < best[0]:
+                best = (rss[i], side, float(grid[i]))
+        _, side, k = best
+        basis = lambda v: np.maximum(0.0, side * (np.asarray(v) - k))
+        beta, _ = _wls(np.column_stack([ones, basis(x)]), y, w)
+        return (lambda v: beta[0] + beta[1] * basis(v)), {"a": float(beta[0]), "b": float(beta[1]), "break": k,
+                                                          "side": side}
+    return fit
 
 
 def _ramps(v, knots):
@@ -128,28 +157,32 @@ def _ramps(v, knots):
     return np.clip((v - knots[None, :-1]) / np.diff(knots)[None, :], 0.0, 1.0)
 
 
-def _fit_monotone(x, y, w):
+def _prep_monotone(x, w):
     knots = np.unique(np.quantile(x, np.linspace(0, 1, _MONOTONE_KNOTS + 1)))
     if knots.size < 3:
         raise ValueError("monotone: too few distinct values")
     R = _ramps(x, knots)
     sw = np.sqrt(w)
-    best = None
-    for sign in (1.0, -1.0):
-        A = np.column_stack([np.ones(len(y)), -np.ones(len(y)), sign * R]) * sw[:, None]
-        coef, rnorm = optimize.nnls(A, y * sw)
-        if best is None or rnorm < best[0]:
-            best = (rnorm, sign, coef)
-    _, sign, coef = best
-    a, c = coef[0] - coef[1], sign * coef[2:]
-    predict = lambda v: a + _ramps(v, knots) @ c
-    at_knots = predict(knots)
-    return predict, {"a": float(a), "direction": sign, **{f"knot{j}": float(k) for j, k in enumerate(knots)},
-                     **{f"g_knot{j}": float(v) for j, v in enumerate(at_knots)}}
+    n = len(x)
+    designs = [(sign, np.column_stack([np.ones(n), -np.ones(n), sign * R]) * sw[:, None]) for sign in (1.0, -1.0)]
+
+    def fit(y):
+        best = None
+        for sign, A in designs:
+            coef, rnorm = optimize.nnls(A, y * sw)
+            if best is None or rnorm < best[0]:
+                best = (rnorm, sign, coef)
+        _, sign, coef = best
+        a, c = coef[0] - coef[1], sign * coef[2:]
+        predict = lambda v: a + _ramps(v, knots) @ c
+        at_knots = predict(knots)
+        return predict, {"a": float(a), "direction": sign, **{f"knot{j}": float(k) for j, k in enumerate(knots)},
+                         **{f"g_knot{j}": float(v) for j, v in enumerate(at_knots)}}
+    return fit
 
 
-_FITS = {"constant": _fit_constant, "linear": _fit_linear, "power": _fit_power, "step": _fit_step,
-         "hinge": _fit_hinge, "monotone": _fit_monotone}
+_PREPARE = {"constant": _prep_constant, "linear": _prep_linear, "power": _prep_power, "step": _prep_step,
+            "hinge": _prep_hinge, "monotone": _prep_monotone}
 
 
 def _fit(family: str, X: np.ndarray, y: np.ndarray, w: np.ndarray, names: list, passes: int = 20):
@@ -163,15 +196,16 @@ def _fit(family: str, X: np.ndarray, y: np.ndarray, w: np.ndarray, names: list, 
         return (lambda V: beta[0] + np.asarray(V) @ beta[1:]), {
             "a": float(beta[0]), **{f"b[{m}]": float(b) for m, b in zip(names, beta[1:])}}
     if family == "constant" or k == 1:
-        f, params = _FITS[family](X[:, 0], y, w)
+        f, params = _PREPARE[family](X[:, 0], w)(y)
         return (lambda V: f(np.asarray(V)[:, 0])), params
     parts, offset = [None] * k, float(np.sum(w * y) / np.sum(w))
     fitted = np.zeros((n, k))
+    prepared = [_PREPARE[family](X[:, j], w) for j in range(k)]
     for _ in range(passes):
         before = fitted.copy()
         for j in range(k):
             partial = y - offset - fitted.sum(axis=1) + fitted[:, j]
-            parts[j] = _FITS[family](X[:, j], partial, w)
+            parts[j] = prepared[j](partial)
             fitted[:, j] = parts[j][0](X[:, j])
         offset = float(np.sum(w * (y - fitted.sum(axis=1))) / np.sum(w))
         if np.max(np.abs(fitted - before)) <= 1e-6 * max(1.0, float(np.max(np.abs(y)))):

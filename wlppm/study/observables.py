@@ -128,14 +128,14 @@ def _model_station_candidates(run, index: pd.MultiIndex) -> pd.DataFrame:
 def _interp_in_cycles(pred: pd.DataFrame, value: str, keys: pd.DataFrame, by: list[str]) -> np.ndarray:
     """`value` of the run at each row of `keys` (same `by` columns, plus ``cycles``), linear in cycles."""
     out = np.full(len(keys), np.nan)
-    groups = pred.groupby(by)
+    pred = pred.sort_values(by + ["cycles"], kind="stable")  # once, not per group
+    at = _positions(pred, by)
+    cycles, values, wanted = (pred["cycles"].to_numpy(float), pred[value].to_numpy(float),
+                              keys["cycles"].to_numpy(float))
     for key, loc in _positions(keys, by).items():
-        try:
-            g = groups.get_group(key).sort_values("cycles")
-        except KeyError:
-            continue
-        out[loc] = np.interp(keys["cycles"].to_numpy(float)[loc], g["cycles"].to_numpy(float),
-                             g[value].to_numpy(float), left=np.nan, right=np.nan)
+        rows = at.get(key)
+        if rows is not None:
+            out[loc] = np.interp(wanted[loc], cycles[rows], values[rows], left=np.nan, right=np.nan)
     return out
 
 
@@ -187,13 +187,16 @@ def _obs_rut_depth(d, run):
 
 
 def interval_mean(x: np.ndarray, v: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Mean of the piecewise-linear v(x) over each interval [a, b] (trapezoid on the union of the points)."""
-    out = np.empty(len(a))
-    for i, (lo, hi) in enumerate(zip(a, b)):
+    """Mean of the piecewise-linear v(x) over each interval [a, b] (trapezoid on the union of the points);
+    computed once per distinct interval (a panel's rows repeat each epoch's)."""
+    pairs, inverse = np.unique(np.column_stack([np.asarray(a, float), np.asarray(b, float)]), axis=0,
+                               return_inverse=True)
+    out = np.empty(len(pairs))
+    for i, (lo, hi) in enumerate(pairs):
         grid = np.unique(np.r_[lo, x[(x > lo) & (x < hi)], hi])
         vals = np.interp(grid, x, v)
         out[i] = np.trapezoid(vals, grid) / (hi - lo)
-    return out
+    return out[inverse.ravel()]
 
 
 def _obs_rut_increment(d, run):

@@ -65,14 +65,18 @@ def run_command(code_dir: Path, data_dir: str, permutations: int) -> tuple[float
 
 
 def differing(a: dict, b: dict) -> list[str]:
-    """Observables whose ranked candidates or p-values differ between two ``--json`` documents."""
+    """Observables whose selected candidates (in order) or any candidate's p-value differ between two
+    ``--json`` documents. The rank order of candidates tied in share is not compared: exactly collinear
+    candidates (rut_depth_mm = the sum of the layers' ruts) tie, and rounding, e.g. of another BLAS threading,
+    orders them either way."""
     out = []
     for name, rep in a.items():
         if not isinstance(rep, dict) or "trace" not in rep:
             continue
         other = b.get(name, {}).get("trace", [])
-        key = lambda t: [(row["candidate"], row["p_value"], row["selected"]) for row in t]
-        if key(rep["trace"]) != key(other):
+        selected = lambda t: [row["candidate"] for row in t if row["selected"]]
+        p_values = lambda t: {row["candidate"]: row["p_value"] for row in t}
+        if selected(rep["trace"]) != selected(other) or p_values(rep["trace"]) != p_values(other):
             out.append(name)
     return out
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 
-import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
@@ -190,6 +189,8 @@ def plot_trace(d, report: dict, candidate: str | None = None, ax=None):
     candidate = t.index[0] if candidate is None else candidate
     frame = report["frame"]
     if ax is None:
+        import matplotlib.pyplot as plt  # here, not at the top: the command never plots (1-2 s of imports)
+
         _, ax = plt.subplots(figsize=(6.4, 4.0))
     label = d.label(OBSERVABLE_FILES[name])
     paths = frame.index.get_level_values("wheel_path")

@@ -29,6 +29,11 @@ and only its alignment with the candidates is broken:
                   hypothesis, Hoeffding 1952) and, unlike a block scheme, needs no block length and reaches small
                   p-values on short lines (2^(n−1) patterns). Rows must carry the same noise variance along the
                   line: a flip spreads one noisy row over the line (leave out a start-up row that is noisier).
+                  The price of keeping the spectrum: an effect's own power is in it, so a smooth cause that
+                  dominates a short line is weighed against rearrangements as smooth as itself and its
+                  p-value stays modest (a linear trend explaining 75 % of 25 rows: p ≈ 0.2; a temperature
+                  effect at a signal-to-noise ratio of 1 or 2 on CAPTIF's 25 intervals: p = 0.01-0.4): on one
+                  short smooth line a smooth cause and a smooth hidden series cannot be told apart.
 ``panel``         unit × time rows (station × epoch, section × year): each draw moves whole units (each
                   unit's series intact; exchangeable, rotated round a lap or block-permuted along a line, within
                   their group) and rearranges the time axis by one circular block permutation applied to every

@@ -87,8 +87,8 @@ def test_spectral_panel_null_holds_its_level_on_dependent_noise(noise):
     for i in range(runs):
         rng = np.random.default_rng([7, i])
         y = series(rng)[time] + 0.3 * rng.normal(size=2 * n_t)
-        cand = pd.DataFrame({"trend": time.astype(float), "log": np.log1p(time), "bump": np.exp(-(time - 12.0) ** 2 / 18),
-                             "hidden": smooth_series(rng, n_t, 4.0)[time]})
+        cand = pd.DataFrame({"trend": time.astype(float), "log": np.log1p(time),
+                             "bump": np.exp(-(time - 12.0) ** 2 / 18), "hidden": smooth_series(rng, n_t, 4.0)[time]})
         t = trace(y, cand, null="panel", units=units, time=time, groups=units, time_scheme="spectral",
                   n_permutations=199, seed=i, influence=False)
         p[i] = t["p_value"].iloc[0]

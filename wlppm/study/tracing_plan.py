@@ -116,7 +116,8 @@ NULL_SCHEMES = {
         "power spectrum (its smoothness in time) and the correlation between the paths, and a smooth candidate "
         "such as a temperature is tested against equally smooth rearrangements. A block or rotation scheme "
         "needs blocks of many rows on such a series and then has too few arrangements (a rotation of 26: 12 % "
-        "false positives at alpha 0.05 on smooth noise, no p below 0.02); the flips have 2^24 and hold the level "
+        "false positives at alpha 0.05 on smooth noise, no p below 0.02); the flips have 2^(n-1) patterns (2^24 on "
+        "CAPTIF's 25 intervals after the first) and hold the level "
         "on smooth, AR(1) and random-walk noise. The first interval (bedding-in) is left out: it carries its own, "
         "larger noise and is a high-leverage row for every candidate of the cycles, and a flip would spread its "
         "noise over the series (tests/test_residual_nulls.py); the other intervals carry the same measurement "
@@ -204,7 +205,7 @@ def trace_observable(residual: pd.Series, basic: pd.DataFrame, observable: str, 
     attrs = dict(cand.attrs)
     skipped = ""
     if scheme.skip_first:
-        keep = ~start_up(basic.index, scheme)
+        keep = ~_start_up(basic.index, scheme)
         skipped = (f"; the first {scheme.skip_first} position(s) of each line along {scheme.order} left out "
                    f"(start-up regime: {int((~keep).sum())} row(s))")
         residual, cand = residual[keep], cand[keep]
@@ -217,7 +218,7 @@ def trace_observable(residual: pd.Series, basic: pd.DataFrame, observable: str, 
     return table, residual, cand
 
 
-def start_up(index: pd.Index, scheme: NullScheme) -> np.ndarray:
+def _start_up(index: pd.Index, scheme: NullScheme) -> np.ndarray:
     """Whether each row is among the first `scheme.skip_first` positions along `scheme.order` of its wheel
     path (the rows `trace_observable` leaves out)."""
     pos = pd.Series(_level(index, scheme.order)).groupby(_level(index, "wheel_path")).rank(method="dense")

@@ -521,8 +521,8 @@ def _without_influential(table, infl: pd.DataFrame, residual, candidates, kwargs
 def trace(residual, candidates: pd.DataFrame, seed: int = 0, n_permutations: int = 1999, alpha: float = 0.05,
           groups=None, cyclic: bool = False, alias_threshold: float = 0.7, max_missing: float = 0.25,
           max_steps: int | None = None, *, null: str | None = None, order=None, units=None, time=None,
-          unit_scheme: str = "exchangeable", time_scheme: str = "block", block_length=None, weights=None, studentize: str | None = None,
-          influence: bool = True, cook_threshold: float | None = None, influence_by=None) -> pd.DataFrame:
+          unit_scheme: str = "exchangeable", time_scheme: str = "block", block_length=None, weights=None,
+          studentize: str | None = None, influence: bool = True, cook_threshold: float | None = None, influence_by=None) -> pd.DataFrame:
     """Rank candidate explanations of a residual by the share of its variance each explains, with family-wise
     permutation p-values under a null that respects the dependence between rows.
 
@@ -586,7 +586,8 @@ def trace(residual, candidates: pd.DataFrame, seed: int = 0, n_permutations: int
     if influence:
         kwargs = dict(seed=seed, n_permutations=n_permutations, alpha=alpha, alias_threshold=alias_threshold,
                       max_missing=max_missing, max_steps=max_steps, null=scheme, unit_scheme=unit_scheme,
-                      time_scheme=time_scheme, block_length=block_length, studentize=studentize, cook_threshold=cook_threshold,
+                      time_scheme=time_scheme, block_length=block_length, studentize=studentize,
+                      cook_threshold=cook_threshold,
                       **{k: r.aligned[k] for k in per_row})
         _without_influential(table, table.attrs["influence"], _as_series(residual, "residual", candidates.index),
                              candidates, kwargs)

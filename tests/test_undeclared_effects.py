@@ -70,8 +70,8 @@ def test_trace_finds_the_undeclared_effect_and_the_added_submodel_fixes_it(tmp_p
     t = rep["trace"]
     assert _carried(rep, loop.carriers), rep["summary"]
     if significant:
-        # p < 0.01, or as small as the null can give: rut_increment's 26 intervals are rearranged only by the
-        # 26 shifts in time that keep a hidden series shared by the paths, so its smallest p-value is ~1/26
+        # p < 0.01, or as small as the null can give (a null with few arrangements, e.g. a rotation of a short
+        # line, cannot reach 0.01; rut_increment's spectral null can: 2^24 sign patterns)
         level = max(0.01, 1.25 * t.attrs["min_p_value"])
         assert t.iloc[0]["significant"] and t.iloc[0]["p_value"] < level, rep["summary"]
     rec = loops.close_effect_loop(d, effect, run)

@@ -68,3 +68,38 @@ def test_near_duplicate_threshold_and_default_transforms(tables):
 def test_bad_input(kwargs, match):
     with pytest.raises(ValueError, match=match):
         build_candidates(**kwargs)
+
+
+def test_shapes_and_products_by_their_definitions():
+    """Hinges and steps at the quartiles, the Hermite bend and S, and the product of two standardised
+    properties, each against its formula written out here."""
+    rng = np.random.default_rng(3)
+    props = pd.DataFrame({"a_mm": rng.uniform(60, 140, 50), "b_MPa": rng.lognormal(5, 0.3, 50)})
+    c = build_candidates(props, shapes=["a_mm"], products=["a_mm", "b_MPa"])
+    a, b = props["a_mm"], props["b_MPa"]
+    q1 = np.quantile(a, 0.25)
+    np.testing.assert_allclose(c[f"hinge(a_mm > {q1:.4g})"], np.clip(a - q1, 0, None))
+    np.testing.assert_allclose(c[f"hinge(a_mm < {q1:.4g})"], np.clip(q1 - a, 0, None))
+    np.testing.assert_allclose(c[f"step(a_mm > {np.median(a):.4g})"], (a > np.median(a)).astype(float))
+    z = (a - a.mean()) / a.std(ddof=0)
+    np.testing.assert_allclose(c["a_mm^2 (Hermite)"], z**2 - 1)
+    np.testing.assert_allclose(c["a_mm^3 (Hermite)"], z**3 - 3 * z)
+    zb = (b - b.mean()) / b.std(ddof=0)
+    np.testing.assert_allclose(c["a_mm*b_MPa"], z * zb)
+    assert not any("b_MPa >" in k for k in c.columns)  # shapes only where asked
+    # 2 properties + 2 Hermite + 3 quartiles x (2 hinges + 1 step) + 1 product
+    assert c.attrs["n_candidates"] == 2 + 2 + 9 + 1
+
+
+def test_duplicate_rule_matches_pairwise_correlations_with_missing_rows():
+    """The vectorised duplicate rule against np.corrcoef on the rows where both columns are finite."""
+    rng = np.random.default_rng(5)
+    x = rng.normal(size=30)
+    props = pd.DataFrame({"x": x, "near": x + 1e-4 * rng.normal(size=30), "other": rng.normal(size=30)})
+    props.loc[[2, 7], "near"] = np.nan
+    props.loc[[4], "x"] = np.nan
+    c = build_candidates(props, duplicate_r=0.999)
+    both = props[["x", "near"]].dropna()
+    r = np.corrcoef(both["x"], both["near"])[0, 1]
+    assert abs(r) > 0.999 and "near" not in c and "other" in c
+    assert c.attrs["catalogue"].loc["near", "note"] == f"dropped: near duplicate of x (r = {r:.4f})"

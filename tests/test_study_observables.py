@@ -36,7 +36,8 @@ def test_station_candidates_against_the_profile_points(folder):
         assert c.loc[(wp, 0), "initial_slope_mm_per_m"] == pytest.approx((z[1] - z[-1]) / (2 * dx))
     st = d.stations.set_index(["wheel_path", "station"])
     pd.testing.assert_series_equal(c["asphalt_thickness_mm"], st["asphalt_thickness_mm"].sort_index())
-    assert c["outer_wheel_path"].sum() == (d.stations.wheel_path == "outer").sum()
+    for wp in d.wheel_paths:  # one indicator per path, named from the folder
+        assert c[f"wheel_path={wp}"].sum() == (d.stations.wheel_path == wp).sum()
 
 
 def _rut_run(d, planted_mm_per_mm: float, rng):
@@ -123,7 +124,7 @@ def test_suspension_candidates_rate_is_the_derivative_times_speed(folder):
         expected = rate[wp] * np.cos(2 * np.pi * 3 * c.index.to_numpy() / L)
         np.testing.assert_allclose(c["model_deflection_rate_mm_per_s"], expected, rtol=2e-3, atol=2e-3 * rate[wp])
     obs = observation(d, "suspension_deflection", run)
-    t = trace(obs["residual"], cand.drop(columns="outer_wheel_path"))
+    t = trace(obs["residual"], cand.drop(columns=[f"wheel_path={wp}" for wp in folder.wheel_paths]))
     assert t.index[0] == "model_deflection_rate_mm_per_s"
     assert t.iloc[0]["coefficient"] == pytest.approx(0.1, rel=1e-2)
 

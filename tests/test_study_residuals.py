@@ -27,8 +27,8 @@ def test_residuals_command_json_and_bad_folder(tmp_path, capsys):
     n = len(st)
     assert f"rows: n = {n}: every station" in out and "bias = mean(prediction - measured)" in out
     ranked = out.split("candidates ranked")[1].split("excluded: ")
-    assert "aliases" not in ranked[0] and "\nouter_wheel_path " not in ranked[0]  # compact: no all-NaN row
-    assert "outer_wheel_path (constant within each group" in ranked[1]
+    assert "aliases" not in ranked[0] and "\nwheel_path=outer " not in ranked[0]  # compact: no all-NaN row
+    assert "wheel_path=inner (constant within each group" in ranked[1]
     assert main(["residuals", str(folder), "--observable", "basecourse_thickness", "--wide", "--permutations", "99"]) == 0
     wide = capsys.readouterr().out
     assert "aliases" in wide and "coefficient" in wide

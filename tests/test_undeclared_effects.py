@@ -99,7 +99,10 @@ def test_correlated_thickness_factor_matches_the_closed_form(tmp_path):
 
 
 def test_nothing_significant_without_an_effect(no_effect):
+    """Issue 10's criterion for a folder without an effect: nothing reported at p < 0.01 counted over every
+    observable (each trace's family-wise p-value, Bonferroni over the observables traced). One folder is one
+    draw of a level-0.01 test; the rate over many folders is in test_blind_trace and test_residual_nulls."""
     for obs, rep in no_effect[1].items():
         assert "skipped" not in rep, rep
-        assert rep["trace"].attrs["n_significant"] == 0, (obs, rep["summary"])
-        assert rep["summary"].startswith("nothing significant")
+        t = rep["trace"]
+        assert not (t["selected"] & (t["p_value_all_observables"] < 0.01)).any(), (obs, rep["summary"])

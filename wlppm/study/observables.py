@@ -71,14 +71,21 @@ def _profile_candidates(d, keys: pd.DataFrame, distance_m: np.ndarray) -> pd.Dat
     return out
 
 
+def path_indicators(wheel_path, index) -> pd.DataFrame:
+    """One 0/1 column per wheel path, ``wheel_path=<name>``: an effect on one path has a candidate of its own
+    whichever path it is (the names come from the folder)."""
+    wp = np.asarray(wheel_path).astype(str)
+    return pd.DataFrame({f"wheel_path={p}": (wp == p).astype(float) for p in sorted(set(wp))}, index=index)
+
+
 def station_candidates(d) -> pd.DataFrame:
     """Per (wheel_path, station): the construction candidates (layer thicknesses and back-calculated moduli),
-    the chainage, an `outer_wheel_path` indicator (steel suspension), the initial profile at the station, and
+    the chainage, one indicator per wheel path (``wheel_path=<name>``), the initial profile at the station, and
     the FWD centre deflection per unit load (um/kN, first survey) when ``fwd.csv`` is there."""
     st = d.stations.set_index(["wheel_path", "station"]).sort_index()
     out = st[[c for c in STATION_PROPERTIES if c in st.columns]].astype(float).copy()
     out["chainage_m"] = st["chainage_m"].astype(float)
-    out["outer_wheel_path"] = (st.index.get_level_values("wheel_path") == "outer").astype(float)
+    out = out.join(path_indicators(st.index.get_level_values("wheel_path"), st.index))
     keys = st.index.to_frame(index=False).set_index(st.index)
     out = out.join(_profile_candidates(d, keys, st["chainage_m"].to_numpy(float)))
     fwd = getattr(d, "fwd", None)
@@ -260,7 +267,7 @@ def _obs_suspension(d, run):
     pred = need_table(run_table(run, "suspension"), "a model run with a 'suspension' table", "suspension_deflection")
     predicted = _interp_on_lap(d, pred, "suspension_deflection_mm", meas)
     cand = _profile_candidates(d, meas, meas["distance_m"].to_numpy(float))
-    cand["outer_wheel_path"] = (meas["wheel_path"] == "outer").astype(float)
+    cand = cand.join(path_indicators(meas["wheel_path"], meas.index))
     cand["model_suspension_deflection_mm"] = predicted
     cand["model_wheel_force_kN"] = _interp_on_lap(d, pred, "wheel_force_kN", meas)
     for col in [c for c in pred.columns if c.startswith("sensitivity_")]:

@@ -8,8 +8,14 @@ response), environmental and load *covariates* (temperatures, cycles, the interv
 and group *indicators* (gauge type, wheel path); `build_candidates` then adds each term times each covariate
 (centred), each indicator times each property (and for strains each term: an effect on one gauge type), and
 the inverse, log and power −2 of each thickness, modulus and deflection per load (layered-elastic strains and
-laws of damage go as powers of these). Near copies (|r| > 0.999) are dropped, since each candidate costs the
-family-wise correction; the count goes into the report.
+laws of damage go as powers of these), the shapes of each property that varies (`shape_columns`: hinges and
+steps at its quartiles, a bend and an S: an effect is seldom linear in its carrier) and the product of each pair
+of those properties (an interaction). Near copies (|r| > 0.999) are dropped; the family-wise correction pays for
+the rest (a max-statistic: closely related shapes of one carrier cost little), and the count goes into the report.
+
+Measured on blind folders (`wlppm.study.blind`, 6 seeds x 6 effect kinds, SNR 1, 199 permutations): the carrier
+first at p < 0.01 without a wrong cause in 15/36 folders with the linear set, 26/36 with the shapes, the
+products and one indicator per wheel path.
 """
 
 from __future__ import annotations
@@ -25,8 +31,8 @@ from wlppm.validation import build_candidates, trace
 COVARIATES = ("interval_Mcycles", "cycles_mid", "log10_cycles_mid", "cycles", "log10_cycles", "model_wheel_force_kN")
 COVARIATE_PREFIXES = ("mean_", "epoch_")
 #: indicator columns: exact names and prefixes
-INDICATORS = ("outer_wheel_path",)
-INDICATOR_PREFIXES = ("gauge=",)
+INDICATORS = ()
+INDICATOR_PREFIXES = ("gauge=", "wheel_path=")
 #: properties that get the transforms (suffixes), and the transforms
 TRANSFORMED_SUFFIXES = ("_thickness_mm", "_modulus_MPa", "_um_per_kN")
 TRANSFORMS = ("inverse", "log", "power:-2")
@@ -58,8 +64,9 @@ def systematic_candidates(basic: pd.DataFrame, observable: str) -> pd.DataFrame:
     indicators = basic[inds] if inds else None
     hints = {c: list(TRANSFORMS) for c in kinds["properties"] if c.endswith(TRANSFORMED_SUFFIXES)}
     with_terms = ("properties", "terms") if observable == "strains" else ("properties",)
+    carriers = [c for c in kinds["properties"] if "_x_" not in c and basic[c].nunique(dropna=True) > 3]
     return build_candidates(table("properties"), table("terms"), table("covariates"), indicators, transforms=hints,
-                            indicator_interactions=with_terms)
+                            indicator_interactions=with_terms, shapes=carriers, products=carriers)
 
 
 @dataclass(frozen=True)

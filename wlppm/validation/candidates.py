@@ -78,33 +78,77 @@ def _transform(name: str, values: pd.Series, hint: str):
     return pattern.format(name), fn(values)
 
 
+#: quantiles of a column at which `shape_columns` puts its breaks (hinges and steps)
+SHAPE_QUANTILES = (0.25, 0.5, 0.75)
+
+
+def shape_columns(name: str, x: pd.Series, quantiles=SHAPE_QUANTILES) -> dict:
+    """A small dictionary of shapes of one carrier x, so that a trace finds an effect of x whatever its form
+    (the residual of a missing effect is seldom linear in its carrier): hinges max(0, x − x_q) and
+    max(0, x_q − x) and steps 1[x > x_q] at the quantiles x_q (a threshold, a change of slope), and the
+    Hermite polynomials He₂(z) = z² − 1 and He₃(z) = z³ − 3z of the standardised z (a bend, an S or a wave
+    over x's range; orthogonal to 1 and z for a normal x). Together with x itself they span piecewise-linear
+    and cubic forms; a monotone power or exponential of x is close to one of them. Names carry x's name."""
+    v = x.astype(float)
+    ok = v.dropna()
+    out = {}
+    if ok.nunique() < 4:
+        return out
+    z = (v - ok.mean()) / ok.std(ddof=0)
+    out[f"{name}^2 (Hermite)"] = z**2 - 1
+    out[f"{name}^3 (Hermite)"] = z**3 - 3 * z
+    for q in quantiles:
+        at = float(np.quantile(ok, q))
+        if not ok.min() < at < ok.max():
+            continue
+        out[f"hinge({name} > {at:.4g})"] = np.maximum(0.0, v - at).where(v.notna())
+        out[f"hinge({name} < {at:.4g})"] = np.maximum(0.0, at - v).where(v.notna())
+        out[f"step({name} > {at:.4g})"] = (v > at).astype(float).where(v.notna())
+    return out
+
+
+def _pairwise_r(V: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    """Correlation of every pair of columns of V over the rows where both are finite (`ok`), by sums over
+    those rows (matrix products: one pass for all pairs); NaN where a pair has < 3 rows or no spread."""
+    Vz, M = np.where(ok, V, 0.0), ok.astype(float)
+    n = M.T @ M
+    sx = Vz.T @ M                      # sx[j, k]: sum of column j over the rows where j and k are finite
+    sxx = (Vz**2).T @ M
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cov = Vz.T @ Vz - sx * sx.T / n
+        var = sxx - sx**2 / n
+        r = cov / np.sqrt(var * var.T)
+    r[(n < 3) | ~(var > 1e-12 * np.maximum(sxx, 1e-300)) | ~(var.T > 1e-12 * np.maximum(sxx.T, 1e-300))] = np.nan
+    return r
+
+
 def _drop_duplicates(built: dict, catalogue: dict, threshold: float) -> list:
     """Names kept in build order: a column constant over its finite rows, or correlating above `threshold` in
     absolute value with a column kept before it (over the rows where both are finite), is dropped with a note
     in the catalogue."""
     names = list(built)
-    V = np.column_stack([built[k].to_numpy(dtype=float) for k in names]) if names else np.zeros((0, 0))
+    if not names:
+        return []
+    V = np.column_stack([built[k].to_numpy(dtype=float) for k in names])
     ok = np.isfinite(V)
-    kept = []
+    r = _pairwise_r(V, ok)
+    kept = np.zeros(len(names), bool)
     for j, name in enumerate(names):
         x = V[ok[:, j], j]
         if x.size < 2 or np.ptp(x) <= 1e-12 * max(1.0, np.abs(x).max()):
             catalogue[name]["note"] = "dropped: constant"
             continue
-        for k in kept:
-            both = ok[:, j] & ok[:, k]
-            if both.sum() > 2 and np.ptp(V[both, k]) > 0 and np.ptp(V[both, j]) > 0:
-                r = float(np.corrcoef(V[both, j], V[both, k])[0, 1])
-                if abs(r) > threshold:
-                    catalogue[name]["note"] = f"dropped: near duplicate of {names[k]} (r = {r:.4f})"
-                    break
+        close = kept & (np.abs(np.nan_to_num(r[j])) > threshold)
+        if close.any():
+            k = int(np.argmax(close))
+            catalogue[name]["note"] = f"dropped: near duplicate of {names[k]} (r = {r[j, k]:.4f})"
         else:
-            kept.append(j)
-    return [names[j] for j in kept]
+            kept[j] = True
+    return [n for n, k in zip(names, kept) if k]
 
 
 def build_candidates(properties=None, terms=None, covariates=None, indicators=None, *, transforms=None,
-                     default_transforms=(), indicator_interactions=("properties",),
+                     default_transforms=(), indicator_interactions=("properties",), shapes=(), products=(),
                      duplicate_r: float = DUPLICATE_R) -> pd.DataFrame:
     """Candidate explanations of a residual, built by rule from tables on the same rows.
 
@@ -122,6 +166,9 @@ def build_candidates(properties=None, terms=None, covariates=None, indicators=No
     transforms : per-column hints, {column: ["log", "inverse", "sqrt", "square", "power:P"]}, applied to that
         column where it applies (log, inverse, square root and non-integer powers need a positive column; a
         hint that does not apply is noted, not an error). `default_transforms` apply to every property.
+    shapes : property columns that get the shape dictionary of `shape_columns` (hinges, steps, bends).
+    products : property columns whose pairwise products (of the standardised columns) are candidates, named
+        ``a*b``: an interaction of two properties, orthogonal to each on its own for symmetric columns.
     duplicate_r : candidates correlating above this |r| with one built before them are dropped (their
         information is already there, but each would still cost the family-wise correction).
 
@@ -151,8 +198,16 @@ def build_candidates(properties=None, terms=None, covariates=None, indicators=No
         for c in covs.columns:
             cv = covs[c].astype(float)
             add(f"{t}*{c}", terms_[t].astype(float) * (cv - cv.mean()), "term x covariate", [str(t), str(c)])
-    _interactions(_indicator_columns(inds), {"properties": props, "terms": terms_, "covariates": covs},
-                  indicator_interactions, add)
+    _interactions(_indicator_columns(inds), {"properties": props, "terms": terms_, "covariates": covs}, indicator_interactions, add)
+    for c in shapes:
+        if c not in props.columns:
+            raise ValueError(f"shapes: {c!r} is not a column of properties")
+        for name, v in shape_columns(str(c), props[c]).items():
+            add(name, v, "shape", [str(c)])
+    for i, a in enumerate(products):
+        for b in products[i + 1:]:
+            za, zb = ((props[c].astype(float) - props[c].mean()) / props[c].std(ddof=0) for c in (a, b))
+            add(f"{a}*{b}", za * zb, "product", [str(a), str(b)])
     sources = {str(c): t[c].astype(float) for t in (props, terms_, covs) for c in t.columns}
     hints = {str(c): list(default_transforms) for c in props.columns}
     for c, h in (transforms or {}).items():

@@ -13,9 +13,9 @@ steps at its quartiles, a bend and an S: an effect is seldom linear in its carri
 of those properties (an interaction). Near copies (|r| > 0.999) are dropped; the family-wise correction pays for
 the rest (a max-statistic: closely related shapes of one carrier cost little), and the count goes into the report.
 
-Measured on blind folders (`wlppm.study.blind`, 6 seeds x 6 effect kinds, SNR 1, 199 permutations): the carrier
-first at p < 0.01 without a wrong cause in 15/36 folders with the linear set, 26/36 with the shapes, the
-products and one indicator per wheel path.
+Measured on blind folders (`benchmarks/blind_rates.py --seeds 6 --bases 2 --none-seeds 0 --permutations 199`:
+6 seeds x 6 effect kinds, SNR 1): the carrier first at p < 0.01 without a wrong cause in 15/36 folders with the
+linear set, 26/36 with the shapes, the products and one indicator per wheel path.
 """
 
 from __future__ import annotations

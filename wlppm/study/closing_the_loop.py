@@ -381,14 +381,14 @@ def holdout_groups(d, frame: pd.DataFrame, observable: str, blocks_per_path: int
 def close_on_candidate(d, rep: dict, candidate: str, seed: int = 0, n_boot: int = 100):
     """The generic step on a traced cause: `fit_correction` of `rep`'s residual (a `residual_report`) on
     `candidate`, families chosen by grouped cross-validation, scored on held-out groups (`holdout_groups`)."""
-    frame = rep["frame"]
+    frame = rep["traced"]  # the residual as traced beside the whole candidate set
     return fit_correction(frame["residual"], frame[[candidate]], holdout_groups(d, frame, rep["observable"]),
                           seed=seed, n_boot=n_boot)
 
 
 def plot_correction(rep: dict, correction, candidate: str, ax):
     """Residual against the traced candidate with the fitted correction (its chosen family) over it."""
-    frame = rep["frame"].dropna(subset=["residual", candidate])
+    frame = rep["traced"].dropna(subset=["residual", candidate])
     paths = frame.index.get_level_values("wheel_path")
     for wp in pd.unique(paths):
         f = frame[paths == wp]
@@ -443,7 +443,7 @@ def exercise_numbers(mystery_path, truth: dict, twin, twin_run, rep: dict, candi
                                snr=2.0, run=twin_run)[0]
     res0 = observation(twin, truth["observable"], twin_run)["residual"]
     res2 = observation(data.load(strong), truth["observable"], twin_run)["residual"]
-    quick = trace(rep["frame"]["residual"], rep["frame"][[candidate]], n_permutations=99)
+    quick = trace(rep["traced"]["residual"], rep["traced"][[candidate]], n_permutations=99)
     return {"rmse0": float((res0**2).mean() ** 0.5), "sd0": float(res0.std()),
             "predicted": float(((res0**2).mean() + (2 * res0.std()) ** 2) ** 0.5),
             "actual": float((res2**2).mean() ** 0.5), "p99": float(quick["p_value"].min()), "m": int(n_observables),

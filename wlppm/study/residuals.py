@@ -187,7 +187,7 @@ def plot_trace(d, report: dict, candidate: str | None = None, ax=None):
     name = report["observable"]
     t = report["trace"]
     candidate = t.index[0] if candidate is None else candidate
-    frame = report["frame"]
+    frame = report["traced"]  # the residual as traced beside every candidate of the set (shapes, products too)
     if ax is None:
         import matplotlib.pyplot as plt  # here, not at the top: the command never plots (1-2 s of imports)
 

@@ -133,9 +133,12 @@ NULL_SCHEMES = {
         units=("wheel_path",), time="cycles_from", time_scheme="spectral", skip_first=1),
     "strains": NullScheme(
         "exchangeable", None, "level:wheel_path+station",
-        "one reading per gauge at one epoch, gauges at separate stations: exchangeable rows; the gauge types "
-        "differ in spread by an order of magnitude, so each row is studentised by its gauge type's residual "
-        "variance (weighted least squares)", weighting="by:gauge"),
+        "one reading per gauge at one epoch: exchangeable rows; the gauge types differ in spread by an order "
+        "of magnitude, so each row is studentised by its gauge type's residual variance (weighted least "
+        "squares). Known limit: where several gauges share a station (three at CAPTIF) a hidden value per "
+        "station moves them together, which permutations of single readings do not keep; station-level "
+        "candidates are then named too often (a hidden per-station decoy in 2 of 10 blind folders), and a null "
+        "that moves whole stations would need the gauge-type offsets in its base model", weighting="by:gauge"),
     "suspension_deflection": NullScheme("rotation", "distance_m", "segment", _LAP),
     "profile_change": NullScheme("rotation", "distance_m", "segment", _LAP),
     "rut_depth_panel": NullScheme("panel", "station", "segment", _PANEL, units=("wheel_path", "station"),

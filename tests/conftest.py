@@ -28,6 +28,28 @@ def pytest_collection_modifyitems(items):
     items.sort(key=lambda item: rank.get(Path(item.path).relative_to(REPO).as_posix(), len(rank)))
 
 
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_make_scheduler(config, log):
+    """``--dist loadfile`` in collection order (`LONGEST_FIRST` first): pytest-xdist 3.6 hands out the files with
+    the most tests first, which put a notebook of many quick cells before a test file of a few long tests."""
+    if config.getoption("dist") != "loadfile":
+        return None
+    from xdist.scheduler import LoadFileScheduling
+
+    class InCollectionOrder(LoadFileScheduling):
+        def _assign_work_unit(self, node):
+            if not getattr(self, "_ordered", False):  # the first call: the queue is complete, nothing sent yet
+                first = {}
+                for i, nodeid in enumerate(self.collection):
+                    first.setdefault(self._split_scope(nodeid), i)
+                for scope in sorted(self.workqueue, key=first.__getitem__):
+                    self.workqueue.move_to_end(scope)
+                self._ordered = True
+            super()._assign_work_unit(node)
+
+    return InCollectionOrder(config, log)
+
+
 @pytest.fixture(autouse=True, scope="session")
 def _bundled_data_by_default():
     """Tests read the bundled reconstruction unless they pass a folder; a user's $WLPPM_DATA must not leak in."""

@@ -456,21 +456,34 @@ class ResponseCache:
         ``weight`` (n,): (1 − weight) × the first row's arrays + weight × the second's (the interpolation of the
         damage points between their stations)."""
         f = np.asarray(asphalt_factor, float)
+        identity = rows is None and len(f) == len(self.stations)  # station i at factor i: no row gather
         rows = np.arange(len(f)) if rows is None else np.asarray(rows, int)
         rows = rows.reshape(-1, len(f))
         u = np.log(f) / self.step
         k0 = np.floor(u).astype(int)
         w = (u - k0)[:, None, None]
         out = np.zeros((len(f), len(INFLUENCE_KEYS), len(self.half)))
-        mix = [np.ones(len(f))] if rows.shape[0] == 1 else [1.0 - np.asarray(weight, float), np.asarray(weight, float)]
+        mix = None if rows.shape[0] == 1 else [1.0 - np.asarray(weight, float), np.asarray(weight, float)]
         for k in np.unique(k0):
             sel = k0 == k
+            every = bool(sel.all())
             need = np.zeros(len(self.stations), bool)
             need[rows[:, sel].ravel()] = True
             lo, hi = self._node(int(k), need), self._node(int(k) + 1, need)
-            for r, m in zip(rows[:, sel], mix):
-                out[sel] += m[sel][:, None, None] * ((1 - w[sel]) * lo[r] + w[sel] * hi[r])
-        out = out[:, :, self.mirror]
+            ws = w if every else w[sel]
+            # the sum over the rows in order, added to zeros: bit for bit the same as accumulating into `out`
+            total = None
+            for i, r in enumerate(rows if every else rows[:, sel]):
+                a, b = (lo, hi) if identity and every else (lo[r], hi[r])
+                term = (1 - ws) * a + ws * b
+                if mix is not None:
+                    term = (mix[i] if every else mix[i][sel])[:, None, None] * term
+                total = term if total is None else total + term
+            if every:
+                out = np.add(total, 0.0, out=total)  # 0 + x (a signed zero comes out +0, as in `out += x`)
+            else:
+                out[sel] += total
+        out = np.take(out, self.mirror, axis=2)
         return {key: out[:, i] for i, key in enumerate(INFLUENCE_KEYS)}
 
 

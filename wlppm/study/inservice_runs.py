@@ -330,15 +330,20 @@ class UniformResponse:
         # rounded: the loop interpolates the stations' properties to its points, which leaves last-bit noise
         values = np.round(stations[self.COLUMNS].to_numpy(float), 6)
         force = np.broadcast_to(np.asarray(wheel_force_kN, float), (len(stations),))
-        rows = [(tuple(v), float(f), float(contact_pressure_MPa), np.asarray(x_m, float).tobytes())
-                for v, f in zip(values, force)]
-        new = sorted({key for key in rows if key not in self._solved})
+        # the distinct rows in sorted order, the first station of each, and each station's row: the structures
+        # not solved yet go to the model in that order, as one batch
+        distinct, first, of_station = np.unique(np.column_stack([values, force]), axis=0, return_index=True,
+                                                return_inverse=True)
+        tail = (float(contact_pressure_MPa), np.asarray(x_m, float).tobytes())
+        keys = [(tuple(row[:-1]), float(row[-1])) + tail for row in distinct]
+        new = [i for i, key in enumerate(keys) if key not in self._solved]
         if new:
-            first = [rows.index(key) for key in new]
-            out = self.model.station_influence(stations.iloc[first], force[first], contact_pressure_MPa, x_m)
-            for i, key in enumerate(new):
-                self._solved[key] = {k: np.asarray(v)[i] for k, v in out.items()}
-        return {k: np.stack([self._solved[key][k] for key in rows]) for k in self._solved[rows[0]]}
+            out = self.model.station_influence(stations.iloc[first[new]], force[first[new]], contact_pressure_MPa,
+                                               x_m)
+            for j, i in enumerate(new):
+                self._solved[keys[i]] = {k: np.asarray(v)[j] for k, v in out.items()}
+        of_station = of_station.ravel()
+        return {k: np.stack([self._solved[key][k] for key in keys])[of_station] for k in self._solved[keys[0]]}
 
 
 def truck_quarter_car(static_kN=WHEEL_LOAD_KN, p=TRUCK) -> wv.QuarterCar:

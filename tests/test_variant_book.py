@@ -2,7 +2,11 @@
 give it a different page (`distinct_variants`), as the book build executes it (nbclient, cwd ``book/``): no cell raises, no output is a traceback, each section that
 ``check`` says the folder cannot run shows its admonition ("Skipped: <title>") and no other section does, and
 every ``{glue}`` key and figure ``{numref}`` the chapter's prose uses exists on that folder (else
-``WLPPM_DATA=DIR ./run.sh book``, which treats warnings as errors, would fail on the page).
+``WLPPM_DATA=DIR ./run.sh book``, which treats warnings as errors, would fail on the page). The README's promise
+that the book reruns on another folder is checked on the thickness chapter (the quickest that closes a loop;
+this was tests/test_rerun_book.py, which ran the chapter once more on a synthesised folder): on every variant
+where its loop runs, the page names the folder and shows the loop's error computed by the package on that
+folder, which differs from the bundled data's at the page's rounding (`reads_its_folder`).
 
 Chapters that are not yet converted to the sections of `wlppm.study.report` are expected to fail (`NOT_CONVERTED`).
 A converted chapter runs on the variants two at a time (two kernels; ``WLPPM_TEST_WORKERS=1`` runs one at a time).
@@ -20,7 +24,7 @@ from nbclient import NotebookClient
 from nbclient.exceptions import CellExecutionError
 
 from wlppm import data
-from wlppm.study import registry
+from wlppm.study import registry, report, thickness
 
 REPO = Path(__file__).resolve().parent.parent
 #: chapters not yet converted to degrade on other folders (issue 14); remove one when its test passes
@@ -93,6 +97,43 @@ def problems(chapter: str, nb, error, folder: Path) -> list[str]:
     return out
 
 
+def _text_outputs(nb) -> str:
+    """The text the page shows: streams, and per rich output its markdown (report.say), HTML (report.table) or
+    plain text."""
+    out = []
+    for cell in nb.cells:
+        for o in cell.get("outputs", []):
+            if o.get("output_type") == "stream":
+                out.append(o["text"])
+            elif "data" in o:
+                for mime in ("text/markdown", "text/html", "text/plain"):
+                    if mime in o["data"]:
+                        out.append(o["data"][mime])
+                        break
+    return "\n".join(out)
+
+
+def reads_its_folder(chapter: str, nb, folder: Path) -> list[str]:
+    """The thickness chapter read `folder`, not the bundled data: its name is on the page and so is the loop's
+    error before (3 significant figures, `report.number`) computed by the package on `folder`, and not the
+    bundled data's (empty: nothing wrong; other chapters and folders where the loop is skipped: not checked)."""
+    d = data.load(folder)
+    if chapter != "thickness" or thickness.SECTIONS["cross_validation"].missing(d):
+        return []
+    text = _text_outputs(nb)
+    out = [] if f"data folder: {Path(folder).name}" in text.lower() else ["the page does not name the folder"]
+    shown = report.number(thickness.close_loop(d).before)
+    bundled = report.number(thickness.close_loop(data.load(REPO / "data" / "captif")).before)
+    numbers = re.findall(r"\d+\.\d+", text)
+    if shown == bundled:
+        out.append(f"the loop's error before is {shown} here and on the bundled data: the check cannot tell")
+    if shown not in numbers:
+        out.append(f"the page does not show the loop's error before on this folder, {shown}")
+    if bundled in numbers:
+        out.append(f"the page shows the bundled data's loop error before, {bundled}")
+    return out
+
+
 def _chapters():
     return [pytest.param(c, marks=pytest.mark.xfail(strict=True, reason="not yet converted (issue 14); if it "
                                                     "passes, remove it from NOT_CONVERTED"))
@@ -128,9 +169,10 @@ def test_chapter_runs_on_every_variant(variant_folders, chapter):
     names = distinct_variants(chapter, {n: variant_folders[n] for n in names})
     with ThreadPoolExecutor(max_workers=WORKERS) as pool:
         runs = dict(zip(names, pool.map(lambda n: execute(chapter, variant_folders[n]), names)))
-    report = [f"{chapter} on {name}: {p}" for name, (nb, error) in runs.items()
-              for p in problems(chapter, nb, error, variant_folders[name])]
-    assert not report, "\n".join(report)
+    found = [f"{chapter} on {name}: {p}" for name, (nb, error) in runs.items()
+             for p in problems(chapter, nb, error, variant_folders[name])
+             + ([] if error else reads_its_folder(chapter, nb, variant_folders[name]))]
+    assert not found, "\n".join(found)
 
 
 def test_not_converted_names_data_chapters():

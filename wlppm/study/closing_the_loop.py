@@ -448,3 +448,53 @@ def exercise_numbers(mystery_path, truth: dict, twin, twin_run, rep: dict, candi
             "predicted": float(((res0**2).mean() + (2 * res0.std()) ** 2) ** 0.5),
             "actual": float((res2**2).mean() ** 0.5), "p99": float(quick["p_value"].min()), "m": int(n_observables),
             "bound": 100 * (1 - (1 - blind.LEVEL) ** n_observables), "bonferroni": 100 * n_observables * blind.LEVEL}
+
+
+# --------------------------------------------------------------------------------------------------------------
+# the chapter's long computations, kept: they read the synthesised mystery, twin and blind folders only (not
+# $WLPPM_DATA), so the chapter on another data folder, and the variant-folder test, reuse them
+def cache_dir() -> Path:
+    """Where they are kept: ``$WLPPM_CACHE``, else ``.cache/closing_the_loop`` beside the package."""
+    import os
+
+    from wlppm.study import inservice_runs as wl
+
+    return Path(os.environ.get(wl.CACHE_ENV) or Path(__file__).resolve().parents[2] / ".cache" / "closing_the_loop")
+
+
+def folder_digest(path) -> str:
+    """sha256 of a folder's files (names and bytes): what a computation on the folder depends on."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for f in sorted(p for p in Path(path).iterdir() if p.is_file()):
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def cached_reports(d, run, **kwargs) -> dict:
+    """`residual_reports` ``(d, run, **kwargs)``, kept in `cache_dir` under the digest of the folder of `d` (`run`
+    is its nominal run), the arguments and the package's source (`inservice_runs.cached`): the same reports."""
+    from wlppm.study import inservice_runs as wl
+
+    return wl.cached("residual_reports", (folder_digest(d.path), sorted(kwargs.items())),
+                     lambda: residual_reports(d, run, **kwargs), cache_dir())
+
+
+def book_trials(n_seeds: int, n_none: int, mystery_seed: int) -> tuple[pd.DataFrame, float]:
+    """The chapter's blind trials (`blind.blind_trials`): `n_seeds` seeds of every quick kind made from the
+    mystery's twin (`mystery_seed`, its strains tier) and `n_none` no-effect folders of the suspension tier
+    (seeds 100, 101, ...); and the seconds they took when computed. Kept in `cache_dir` (the same trials)."""
+    import time
+
+    from wlppm.study import inservice_runs as wl
+
+    def compute():
+        t0 = time.perf_counter()
+        trials = pd.concat([
+            blind.blind_trials(range(n_seeds), blind.QUICK_KINDS, none_seeds=[mystery_seed], bases=[mystery_seed]),
+            blind.blind_trials([], none_seeds=range(100, 100 + n_none), none_tier="suspension")], ignore_index=True)
+        return trials, time.perf_counter() - t0
+
+    return wl.cached("blind_trials", (int(n_seeds), int(n_none), int(mystery_seed)), compute, cache_dir())

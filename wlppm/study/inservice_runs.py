@@ -529,9 +529,10 @@ def _source_digest() -> str:
 
 
 def cached(name: str, parts, compute, directory=None):
-    """`compute()` (a DataFrame), stored in `directory` (default `cache_dir`; False: no cache) under a key of
-    `name`, `parts` (`_canonical`) and the package's source (`_source_digest`): the same inputs and code give the
-    stored table, anything else recomputes. A broken or unwritable cache only costs the recomputation."""
+    """`compute()` (a DataFrame, or any object pandas can pickle), stored in `directory` (default `cache_dir`;
+    False: no cache) under a key of `name`, `parts` (`_canonical`) and the package's source (`_source_digest`):
+    the same inputs and code give the stored table, anything else recomputes. A broken or unwritable cache only
+    costs the recomputation."""
     if directory is False:
         return compute()
     key = hashlib.sha256(f"{name}|{_canonical(parts)}|{_source_digest()}".encode()).hexdigest()[:32]
@@ -544,9 +545,9 @@ def cached(name: str, parts, compute, directory=None):
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        out.to_pickle(tmp)
+        pd.to_pickle(out, tmp)
         tmp.replace(path)
-    except OSError:
+    except Exception:  # unwritable, or an object that does not pickle: not kept
         pass
     return out
 

@@ -1,5 +1,7 @@
 """The response part of the synthesis: fwd.csv and strains.csv, their noise, the effect and the dynamic load."""
 
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -10,6 +12,8 @@ from wlppm.study import strains as study
 from wlppm.synthetic import construction
 from wlppm.synthetic import response as part
 
+REPO = Path(__file__).resolve().parent.parent
+
 
 @pytest.fixture(scope="module")
 def plain(tmp_path_factory):
@@ -18,9 +22,10 @@ def plain(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def captif(tmp_path_factory):
-    """The CAPTIF reconstruction (default seed and effects), as bundled."""
-    return data.load(synthetic.write_dataset(tmp_path_factory.mktemp("captif")))
+def captif():
+    """The CAPTIF reconstruction (default seed and effects): the bundled folder, which
+    tests/test_synthetic.py checks is byte for byte what the generator writes (so it is not written again)."""
+    return data.load(REPO / "data" / "captif")
 
 
 def test_files_follow_the_contract(captif):

@@ -16,11 +16,18 @@ def pytest_configure(config):
     nbcache.register(config)
 
 
-#: the longest files first (about 2-4 min each on this machine), so that pytest-xdist's workers, which take files
-#: in this order, do not end with one of them running alone (./run.sh test runs one file per worker)
-LONGEST_FIRST = ("book/inservice.ipynb", "tests/test_variant_book.py", "book/closing_the_loop.ipynb",
-                 "book/damage.ipynb", "tests/test_blind_trace.py", "tests/test_undeclared_effects.py",
-                 "tests/test_residual_nulls.py", "book/strains.ipynb", "book/wheel_forces.ipynb")
+#: the longest files first (CPU seconds measured in a full run, about: in-service 200 with its two dask workers,
+#: undeclared effects 350, variant book 200, blind trace 170, damage on the bundled folder 130, ...), so that
+#: pytest-xdist's two workers (one file each at a time, `pytest_xdist_make_scheduler`) end together. The closing
+#: chapter comes before the variant-book test, whose last chapter it is: the variants reuse what it keeps
+#: (`wlppm.study.closing_the_loop.cache_dir`).
+LONGEST_FIRST = ("book/inservice.ipynb", "tests/test_undeclared_effects.py", "book/closing_the_loop.ipynb",
+                 "tests/test_variant_book.py", "tests/test_blind_trace.py", "tests/test_study_damage_captif.py",
+                 "tests/test_synthetic_response.py", "tests/test_synthetic.py", "tests/test_synthetic_damage.py",
+                 "tests/test_variants.py", "tests/test_study_damage.py", "tests/test_residual_nulls.py",
+                 "tests/test_tracing.py", "tests/test_study_thickness.py", "tests/test_layered.py",
+                 "book/damage.ipynb", "tests/test_study_wheel_forces.py", "tests/test_exercises_closing_the_loop.py",
+                 "tests/test_model.py", "book/strains.ipynb")
 
 
 def pytest_collection_modifyitems(items):
@@ -73,16 +80,34 @@ def folder(tmp_path):
     return dst
 
 
+def shared_folder(tmp_path_factory, name: str, write) -> Path:
+    """Folder `name` written once per test session by ``write(path)``, whichever pytest-xdist worker asks first
+    (the others wait for it): a synthetic folder several test files read is synthesised once, not once per
+    worker. It lives in the session's base temporary folder (the parent of the workers' own); tests only read it."""
+    import fcntl
+
+    base = tmp_path_factory.getbasetemp()
+    root = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "shared"
+    root.mkdir(exist_ok=True)
+    path = root / name
+    with open(root / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (root / f"{name}.done").exists():
+            shutil.rmtree(path, ignore_errors=True)  # a worker stopped while writing it
+            write(path)
+            (root / f"{name}.done").touch()
+    return path
+
+
 @pytest.fixture(scope="session")
 def synthetic_folder(tmp_path_factory):
-    """Factory: write_dataset into a temporary folder (cached per (seed, effects))."""
-    cache = {}
+    """Factory: write_dataset into a temporary folder (one per (seed, effects) and session, `shared_folder`)."""
+    import hashlib
 
     def make(seed=7, effects=None):
-        key = (seed, repr(effects))
-        if key not in cache:
-            cache[key] = synthetic.write_dataset(tmp_path_factory.mktemp("synthetic"), seed=seed, effects=effects)
-        return cache[key]
+        name = f"synthetic-{seed}-{hashlib.sha256(repr(effects).encode()).hexdigest()[:12]}"
+        return shared_folder(tmp_path_factory, name,
+                             lambda path: synthetic.write_dataset(path, seed=seed, effects=effects))
 
     return make
 

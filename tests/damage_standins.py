@@ -107,13 +107,21 @@ def damage_folder(tmp_path_factory, effects, seed=1996):
     """A folder with the construction and damage parts only; the damage part's truth runs on the Odemark
     response and the static wheel load (no vehicles.json without the vehicles part), so the tests that use it
     depend on no other part of the reconstruction."""
+    import hashlib
+
+    from conftest import shared_folder
+
     from wlppm import synthetic
     from wlppm.synthetic import damage as sd
 
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(synthetic, "PARTS", ("construction", "damage"))
-        mp.setattr(sd, "TRUE_RESPONSE", "odemark")
-        return wdata.load(synthetic.write_dataset(tmp_path_factory.mktemp("damage"), seed=seed, effects=effects))
+    def write(path):
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(synthetic, "PARTS", ("construction", "damage"))
+            mp.setattr(sd, "TRUE_RESPONSE", "odemark")
+            synthetic.write_dataset(path, seed=seed, effects=effects)
+
+    name = f"damage-{seed}-{hashlib.sha256(repr(effects).encode()).hexdigest()[:12]}"
+    return wdata.load(shared_folder(tmp_path_factory, name, write))  # once per session, not once per worker
 
 
 @pytest.fixture(scope="session")

@@ -16,9 +16,9 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="module")
-def plain(tmp_path_factory):
-    """A folder with no undeclared effect (linear elastic truth)."""
-    return data.load(synthetic.write_dataset(tmp_path_factory.mktemp("plain"), seed=11, effects=["none"]))
+def plain(synthetic_folder):
+    """A folder with no undeclared effect (linear elastic truth); tests/test_study_thickness.py reads it too."""
+    return data.load(synthetic_folder(seed=11, effects=["none"]))
 
 
 @pytest.fixture(scope="module")

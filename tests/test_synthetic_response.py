@@ -1,5 +1,7 @@
 """The response part of the synthesis: fwd.csv and strains.csv, their noise, the effect and the dynamic load."""
 
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -10,17 +12,20 @@ from wlppm.study import strains as study
 from wlppm.synthetic import construction
 from wlppm.synthetic import response as part
 
-
-@pytest.fixture(scope="module")
-def plain(tmp_path_factory):
-    """A folder with no undeclared effect (linear elastic truth)."""
-    return data.load(synthetic.write_dataset(tmp_path_factory.mktemp("plain"), seed=11, effects=["none"]))
+REPO = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="module")
-def captif(tmp_path_factory):
-    """The CAPTIF reconstruction (default seed and effects), as bundled."""
-    return data.load(synthetic.write_dataset(tmp_path_factory.mktemp("captif")))
+def plain(synthetic_folder):
+    """A folder with no undeclared effect (linear elastic truth); tests/test_study_thickness.py reads it too."""
+    return data.load(synthetic_folder(seed=11, effects=["none"]))
+
+
+@pytest.fixture(scope="module")
+def captif():
+    """The CAPTIF reconstruction (default seed and effects): the bundled folder, which
+    tests/test_synthetic.py checks is byte for byte what the generator writes (so it is not written again)."""
+    return data.load(REPO / "data" / "captif")
 
 
 def test_files_follow_the_contract(captif):

@@ -5,6 +5,9 @@
 #                   (./run.sh test ARGS runs pytest ARGS instead)
 set -euo pipefail
 cd "$(dirname "$0")"
+# one BLAS thread per process (as `python -m wlppm` does): OpenBLAS threads spin on the small products of the
+# model, and pytest-xdist's workers and the in-service chapter's dask workers already take every core
+export OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1} OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} MKL_NUM_THREADS=${MKL_NUM_THREADS:-1}
 
 setup() {
     local py=${PYTHON:-}

@@ -1,7 +1,8 @@
 """A systematic candidate set for `trace`, built by rule from tables of the rows' properties rather than by
 effect: the properties, the model terms, each model term times each covariate (centred), each group indicator
-times each property (centred within the group), simple transforms of positive columns, with exact and near
-duplicates dropped. The family-wise correction of `trace` pays for every candidate, so the count is reported.
+times each property (centred within the group), simple transforms of positive columns, the shapes of chosen
+properties (hinges, steps, bends: `shape_columns`) and their pairwise products, with exact and near duplicates
+dropped. The family-wise correction of `trace` pays for every candidate, so the count is reported.
 
 Generic: the caller supplies the tables (which columns are properties, terms, covariates and indicators is
 the caller's knowledge, not this module's)."""
@@ -198,7 +199,8 @@ def build_candidates(properties=None, terms=None, covariates=None, indicators=No
         for c in covs.columns:
             cv = covs[c].astype(float)
             add(f"{t}*{c}", terms_[t].astype(float) * (cv - cv.mean()), "term x covariate", [str(t), str(c)])
-    _interactions(_indicator_columns(inds), {"properties": props, "terms": terms_, "covariates": covs}, indicator_interactions, add)
+    _interactions(_indicator_columns(inds), {"properties": props, "terms": terms_, "covariates": covs},
+                  indicator_interactions, add)
     for c in shapes:
         if c not in props.columns:
             raise ValueError(f"shapes: {c!r} is not a column of properties")

@@ -20,7 +20,7 @@ def pytest_configure(config):
 #: undeclared effects 350, variant book 200, blind trace 170, damage on the bundled folder 130, ...), so that
 #: pytest-xdist's two workers (one file each at a time, `pytest_xdist_make_scheduler`) end together. The closing
 #: chapter comes before the variant-book test, whose last chapter it is: the variants reuse what it keeps
-#: (`wlppm.study.closing_the_loop.cache_dir`).
+#: (`wlppm.study.closing_the_loop.cached_reports`).
 LONGEST_FIRST = ("book/inservice.ipynb", "tests/test_undeclared_effects.py", "book/closing_the_loop.ipynb",
                  "tests/test_variant_book.py", "tests/test_blind_trace.py", "tests/test_study_damage_captif.py",
                  "tests/test_synthetic_response.py", "tests/test_synthetic.py", "tests/test_synthetic_damage.py",
@@ -80,12 +80,15 @@ def folder(tmp_path):
     return dst
 
 
-def shared_folder(tmp_path_factory, name: str, write) -> Path:
-    """Folder `name` written once per test session by ``write(path)``, whichever pytest-xdist worker asks first
-    (the others wait for it): a synthetic folder several test files read is synthesised once, not once per
-    worker. It lives in the session's base temporary folder (the parent of the workers' own); tests only read it."""
+def shared_folder(tmp_path_factory, kind: str, key, write) -> Path:
+    """Folder of `kind` for `key` (e.g. seed and effects) written once per test session by ``write(path)``,
+    whichever pytest-xdist worker asks first (the others wait for it): a synthetic folder several test files read
+    is synthesised once, not once per worker. It lives in the session's base temporary folder (the parent of the
+    workers' own); tests only read it."""
     import fcntl
+    import hashlib
 
+    name = f"{kind}-{hashlib.sha256(repr(key).encode()).hexdigest()[:12]}"
     base = tmp_path_factory.getbasetemp()
     root = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "shared"
     root.mkdir(exist_ok=True)
@@ -102,11 +105,8 @@ def shared_folder(tmp_path_factory, name: str, write) -> Path:
 @pytest.fixture(scope="session")
 def synthetic_folder(tmp_path_factory):
     """Factory: write_dataset into a temporary folder (one per (seed, effects) and session, `shared_folder`)."""
-    import hashlib
-
     def make(seed=7, effects=None):
-        name = f"synthetic-{seed}-{hashlib.sha256(repr(effects).encode()).hexdigest()[:12]}"
-        return shared_folder(tmp_path_factory, name,
+        return shared_folder(tmp_path_factory, "synthetic", (seed, effects),
                              lambda path: synthetic.write_dataset(path, seed=seed, effects=effects))
 
     return make

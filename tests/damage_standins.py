@@ -107,8 +107,6 @@ def damage_folder(tmp_path_factory, effects, seed=1996):
     """A folder with the construction and damage parts only; the damage part's truth runs on the Odemark
     response and the static wheel load (no vehicles.json without the vehicles part), so the tests that use it
     depend on no other part of the reconstruction."""
-    import hashlib
-
     from conftest import shared_folder
 
     from wlppm import synthetic
@@ -120,8 +118,7 @@ def damage_folder(tmp_path_factory, effects, seed=1996):
             mp.setattr(sd, "TRUE_RESPONSE", "odemark")
             synthetic.write_dataset(path, seed=seed, effects=effects)
 
-    name = f"damage-{seed}-{hashlib.sha256(repr(effects).encode()).hexdigest()[:12]}"
-    return wdata.load(shared_folder(tmp_path_factory, name, write))  # once per session, not once per worker
+    return wdata.load(shared_folder(tmp_path_factory, "damage", (seed, effects), write))  # once per session
 
 
 @pytest.fixture(scope="session")

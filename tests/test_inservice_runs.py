@@ -10,6 +10,7 @@ import pytest
 
 from wlppm.measured import DATA_DIR, load_ltpp
 from wlppm.study import inservice
+from wlppm.study import cache
 from wlppm.study import inservice_runs as wl
 
 
@@ -154,4 +155,4 @@ def test_cache_returns_the_stored_table_for_the_same_inputs_only(tmp_path, input
     other = wl.cached("t", (inputs[:2], 4), compute, tmp_path)  # another sample count: recomputed
     assert len(calls) == 2 and again.equals(first) and other.x.iloc[0] == 2
     assert wl.cached("t", (inputs[:2], 3), compute, False).x.iloc[0] == 3  # False: no cache
-    assert wl._canonical(inputs[0]) != wl._canonical(inputs[1])
+    assert cache.canonical(inputs[0]) != cache.canonical(inputs[1])

@@ -6,6 +6,7 @@ chosen at random for the reader to find, its no-effect twin, and every chapter's
 from __future__ import annotations
 
 import importlib
+import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -309,7 +310,7 @@ def close_unknown_effect(d, effect: str, run=None, *, observable: str | None = N
 # the chapter as a report: a blind mystery folder, the cause chosen from the trace, the generic correction,
 # the truth read at the end, the blind rates (`wlppm.study.blind`), and the sections that need the data folder
 
-from wlppm.study import blind, report  # noqa: E402 - helpers of the report, kept apart from the loops above
+from wlppm.study import blind, cache, report  # noqa: E402 - helpers of the report, kept apart from the loops above
 from wlppm.validation.correction import fit_correction  # noqa: E402
 
 #: the chapter reads the data folder only in its SECTIONS: folders on which the same sections run give the same
@@ -453,43 +454,17 @@ def exercise_numbers(mystery_path, truth: dict, twin, twin_run, rep: dict, candi
 # --------------------------------------------------------------------------------------------------------------
 # the chapter's long computations, kept: they read the synthesised mystery, twin and blind folders only (not
 # $WLPPM_DATA), so the chapter on another data folder, and the variant-folder test, reuse them
-def cache_dir() -> Path:
-    """Where they are kept: ``$WLPPM_CACHE``, else ``.cache/closing_the_loop`` beside the package."""
-    import os
-
-    from wlppm.study import inservice_runs as wl
-
-    return Path(os.environ.get(wl.CACHE_ENV) or Path(__file__).resolve().parents[2] / ".cache" / "closing_the_loop")
-
-
-def folder_digest(path) -> str:
-    """sha256 of a folder's files (names and bytes): what a computation on the folder depends on."""
-    import hashlib
-
-    h = hashlib.sha256()
-    for f in sorted(p for p in Path(path).iterdir() if p.is_file()):
-        h.update(f.name.encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()
-
-
 def cached_reports(d, run, **kwargs) -> dict:
-    """`residual_reports` ``(d, run, **kwargs)``, kept in `cache_dir` under the digest of the folder of `d` (`run`
-    is its nominal run), the arguments and the package's source (`inservice_runs.cached`): the same reports."""
-    from wlppm.study import inservice_runs as wl
-
-    return wl.cached("residual_reports", (folder_digest(d.path), sorted(kwargs.items())),
-                     lambda: residual_reports(d, run, **kwargs), cache_dir())
+    """`residual_reports` ``(d, run, **kwargs)``, kept in ``.cache/closing_the_loop`` (`wlppm.study.cache`)
+    under the digest of the folder of `d` (`run` is its nominal run), the arguments and the package's source."""
+    return cache.cached("residual_reports", (cache.folder_digest(d.path), sorted(kwargs.items())),
+                        lambda: residual_reports(d, run, **kwargs), cache.cache_dir("closing_the_loop"))
 
 
 def book_trials(n_seeds: int, n_none: int, mystery_seed: int) -> tuple[pd.DataFrame, float]:
     """The chapter's blind trials (`blind.blind_trials`): `n_seeds` seeds of every quick kind made from the
     mystery's twin (`mystery_seed`, its strains tier) and `n_none` no-effect folders of the suspension tier
-    (seeds 100, 101, ...); and the seconds they took when computed. Kept in `cache_dir` (the same trials)."""
-    import time
-
-    from wlppm.study import inservice_runs as wl
-
+    (seeds 100, 101, ...); and the seconds they took when computed. Kept like `cached_reports` (the same trials)."""
     def compute():
         t0 = time.perf_counter()
         trials = pd.concat([
@@ -497,4 +472,5 @@ def book_trials(n_seeds: int, n_none: int, mystery_seed: int) -> tuple[pd.DataFr
             blind.blind_trials([], none_seeds=range(100, 100 + n_none), none_tier="suspension")], ignore_index=True)
         return trials, time.perf_counter() - t0
 
-    return wl.cached("blind_trials", (int(n_seeds), int(n_none), int(mystery_seed)), compute, cache_dir())
+    return cache.cached("blind_trials", (int(n_seeds), int(n_none), int(mystery_seed)), compute,
+                        cache.cache_dir("closing_the_loop"))

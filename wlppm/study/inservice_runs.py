@@ -36,10 +36,8 @@ from __future__ import annotations
 import hashlib
 import logging
 import math
-import os
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, field
 from functools import partial
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -51,6 +49,7 @@ from wlppm.damage import AsphaltViscousFlow, BottomUpFatigue, SubgradePowerLaw
 from wlppm.environment import Environment
 from wlppm.model import WholeLifeModel
 from wlppm.response import MODELS as RESPONSE_MODELS
+from wlppm.study import cache
 
 KEY = ["section_id", "construction_no"]
 DAYS_PER_YEAR = 365.25
@@ -497,59 +496,9 @@ def monte_carlo(inputs: list[SectionInputs], n_samples: int, scheduler=None, pro
 
 
 # ---------------------------------------------------------------------------------------------- cache
-#: environment variable naming the folder of cached run tables (default `.cache/inservice` in the repository)
-CACHE_ENV = "WLPPM_CACHE"
-
-
-def cache_dir() -> Path:
-    """Where run tables are cached: ``$WLPPM_CACHE``, else ``.cache/inservice`` beside the package."""
-    return Path(os.environ.get(CACHE_ENV) or Path(__file__).resolve().parents[2] / ".cache" / "inservice")
-
-
-def _canonical(x) -> str:
-    """A text that identifies `x` exactly: dataclasses field by field, arrays by dtype, shape and bytes."""
-    if is_dataclass(x):
-        return f"{type(x).__name__}(" + ",".join(f"{f.name}={_canonical(getattr(x, f.name))}" for f in fields(x)) + ")"
-    if isinstance(x, np.ndarray):
-        return f"array({x.dtype},{x.shape},{hashlib.sha256(np.ascontiguousarray(x).tobytes()).hexdigest()})"
-    if isinstance(x, (list, tuple)):
-        return "[" + ",".join(_canonical(i) for i in x) + "]"
-    if isinstance(x, float):
-        return repr(float(x))
-    return repr(x)
-
-
-def _source_digest() -> str:
-    """sha256 of every source file of the package: a cached table is stale as soon as any code changes."""
-    h = hashlib.sha256()
-    for f in sorted(Path(__file__).resolve().parents[1].rglob("*.py")):
-        h.update(f.as_posix().encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()
-
-
 def cached(name: str, parts, compute, directory=None):
-    """`compute()` (a DataFrame, or any object pandas can pickle), stored in `directory` (default `cache_dir`;
-    False: no cache) under a key of `name`, `parts` (`_canonical`) and the package's source (`_source_digest`):
-    the same inputs and code give the stored table, anything else recomputes. A broken or unwritable cache only
-    costs the recomputation."""
-    if directory is False:
-        return compute()
-    key = hashlib.sha256(f"{name}|{_canonical(parts)}|{_source_digest()}".encode()).hexdigest()[:32]
-    path = Path(directory or cache_dir()) / f"{name}-{key}.pkl"
-    try:
-        return pd.read_pickle(path)
-    except Exception:  # absent or unreadable: recompute
-        pass
-    out = compute()
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        pd.to_pickle(out, tmp)
-        tmp.replace(path)
-    except Exception:  # unwritable, or an object that does not pickle: not kept
-        pass
-    return out
+    """`wlppm.study.cache.cached` with the in-service folder (``.cache/inservice``) when `directory` is None."""
+    return cache.cached(name, parts, compute, cache.cache_dir("inservice") if directory is None else directory)
 
 
 def _bar(total, progress):

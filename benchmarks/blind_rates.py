@@ -10,7 +10,10 @@ Clopper-Pearson intervals against the issue's thresholds, the rates per kind, an
 no-effect folder with strain gauges costs a back-calculation); 0 = every seed its own. The no-effect trials
 always use their own folder (``--none-tier``, default strains: thickness, suspension and strains observables).
 ``--damage-seeds K``: also the rut and profile kinds on K full folders (the damage part runs a whole-life model
-for each: about a minute each).
+for each: about a minute each). ``--tier damage``: the quick kinds' effects too are written into full folders
+(every observable traced, as on a ``synthesize --effect none`` folder), and the no-effect folders are full.
+The table is printed twice: judged on each observable's own p-values, and on the correction over the
+observables traced (Bonferroni, the trace's ``p_value_all_observables``).
 """
 
 from __future__ import annotations
@@ -28,7 +31,10 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=40)
     ap.add_argument("--bases", type=int, default=8)
     ap.add_argument("--none-seeds", type=int, default=40)
-    ap.add_argument("--none-tier", default="strains", choices=list(blind.TIERS))
+    ap.add_argument("--none-tier", default=None, choices=list(blind.TIERS),
+                    help="tier of the no-effect folders (default: --tier if given, else strains)")
+    ap.add_argument("--tier", default=None, choices=list(blind.TIERS),
+                    help="tier of the quick kinds' effect folders (default: each kind's own)")
     ap.add_argument("--damage-seeds", type=int, default=0)
     ap.add_argument("--permutations", type=int, default=999)
     ap.add_argument("--snr", type=float, default=1.0)
@@ -37,8 +43,10 @@ def main() -> None:
 
     t0 = time.perf_counter()
     kw = dict(n_permutations=args.permutations, snr=args.snr)
-    trials = [blind.blind_trials(range(args.seeds), blind.QUICK_KINDS, none_seeds=[], bases=args.bases or None, **kw),
-              blind.blind_trials([], none_seeds=range(1000, 1000 + args.none_seeds), none_tier=args.none_tier, **kw)]
+    none_tier = args.none_tier or args.tier or "strains"
+    trials = [blind.blind_trials(range(args.seeds), blind.QUICK_KINDS, none_seeds=[], bases=args.bases or None,
+                                 tier=args.tier, **kw),
+              blind.blind_trials([], none_seeds=range(1000, 1000 + args.none_seeds), none_tier=none_tier, **kw)]
     if args.damage_seeds:
         damage = tuple(k for k in blind.KINDS if k not in blind.QUICK_KINDS)
         trials.append(blind.blind_trials(range(2000, 2000 + args.damage_seeds), damage, none_seeds=[], **kw))
@@ -48,14 +56,18 @@ def main() -> None:
     elapsed = time.perf_counter() - t0
     if args.csv:
         t.to_csv(args.csv, index=False)
-    rates = blind.rate_table(t, by_kind=True)
-    rates["95% interval"] = [f"[{lo:.2f}, {hi:.2f}]" for lo, hi in zip(rates.low, rates.high)]
     with pd.option_context("display.width", 160, "display.max_colwidth", 60):
         print(f"blind trials: {len(t)} folders, snr {args.snr}, {args.permutations} permutations, "
-              f"{args.seeds} seeds x {len(blind.QUICK_KINDS)} quick kinds (bases {args.bases or 'own'}), "
-              f"{args.none_seeds} no-effect folders ({args.none_tier}), {args.damage_seeds} damage seeds")
-        print(rates[["rate", "what", "folders", "count", "value", "95% interval", "required", "meets"]]
-              .to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+              f"{args.seeds} seeds x {len(blind.QUICK_KINDS)} quick kinds (bases {args.bases or 'own'}, tier "
+              f"{args.tier or 'own'}), {args.none_seeds} no-effect folders ({none_tier}), {args.damage_seeds} "
+              f"damage seeds")
+        for over, title in ((False, "each observable's own p-values"),
+                            (True, "the correction over the observables traced (Bonferroni)")):
+            rates = blind.rate_table(t, by_kind=True, over_observables=over)
+            rates["95% interval"] = [f"[{lo:.2f}, {hi:.2f}]" for lo, hi in zip(rates.low, rates.high)]
+            print(f"\njudged on {title}:")
+            print(rates[["rate", "what", "folders", "count", "value", "95% interval", "required", "meets"]]
+                  .to_string(index=False, float_format=lambda v: f"{v:.3f}"))
         missed = t[(t.kind != "none") & ~t.decoy & ~t.success]
         print("\nmisses (first-ranked candidate, its p, what was named):")
         print(missed[["kind", "carrier", "form", "first_candidate", "first_p", "named"]].to_string(index=False))

@@ -18,6 +18,7 @@ import pytest
 from scipy import stats
 
 from wlppm.study import blind
+from wlppm.study.residuals import family_wise
 
 SEEDS = range(6)
 BASES = 2
@@ -81,7 +82,8 @@ def _report(rows):
     t["rank"] = np.arange(1, len(t) + 1)
     t["share"] = 0.1
     t["aliases"] = ""
-    return {"trace": t}
+    t["significant"] = t["selected"]
+    return {"trace": t, "n_candidates": len(t)}
 
 
 def test_scores_follow_their_definitions():
@@ -106,6 +108,36 @@ def test_scores_follow_their_definitions():
     none = {"strains": _report([("chainage_m", False, 0.3)])}
     assert blind.score(none, {"observable": None, "carrier": [], "decoy": False})["clean"]
     assert blind.score(part, {"observable": "strains", "carrier": [], "decoy": True})["decoy_named"]
+
+
+
+def test_scores_over_observables_judge_the_bonferroni_p_values():
+    """Judged on the correction over the m observables traced, a p of the first-ranked carrier counts as
+    min(1, m p): 0.004 over 2 observables is 0.008 (a hit), 0.006 is 0.012 (not one, and a no-effect folder with
+    only that is clean)."""
+    truth = {"observable": "strains", "carrier": ["chainage_m"], "decoy": False}
+    for p, hit in ((0.004, True), (0.006, False)):
+        reports = {"strains": _report([("chainage_m", True, p)]),
+                   "suspension_deflection": _report([("initial_slope_mm_per_m", True, 0.5)])}
+        family_wise(reports, 0.01)
+        own, over = blind.score(reports, truth), blind.score(reports, truth, column="p_value_all_observables")
+        assert own["success"] and over["success"] is hit
+        assert over["first_p"] == pytest.approx(2 * p)
+        none = blind.score(reports, {"observable": None, "carrier": [], "decoy": False},
+                           column="p_value_all_observables")
+        assert none["clean"] is not hit
+
+
+def test_rate_table_over_observables_reads_the_suffixed_scores():
+    rows = [dict(kind="strain_station", decoy=False, **{k: False for k in blind.SCORES})
+            for _ in range(4)]
+    for i, r in enumerate(rows):
+        r.update(hit=True, success=True, **{f"{k}_over_observables": False for k in blind.SCORES})
+        r["success_over_observables"] = r["hit_over_observables"] = i == 0
+    trials = pd.DataFrame(rows)
+    own = blind.rate_table(trials).set_index("rate")
+    over = blind.rate_table(trials, over_observables=True).set_index("rate")
+    assert own.at["hit", "count"] == 4 and over.at["hit", "count"] == 1 and over.at["hit", "folders"] == 4
 
 
 # ---------------------------------------------------------------------------------------------- the rates

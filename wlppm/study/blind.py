@@ -32,6 +32,13 @@ end. `blind_trial` runs `wlppm.study.residuals.residual_reports` (the public API
 - **decoy named** (decoy kinds): any candidate of any observable at p < `LEVEL`;
 - **clean** (``kind="none"``): no candidate of any observable at p < `LEVEL`.
 
+Each score is judged twice (`SCORES`): on each observable's own family-wise p-value (a max-statistic over its
+candidates), and on the correction over the m observables traced (Bonferroni, ``min(1, m p)``), which is what
+keeps a folder with many observables, such as a full ``synthesize --effect none`` folder with eight, from naming
+a cause in about 1 − 0.99^m of its no-effect draws. The effect folders of a kind hold the fewest files the kind
+needs (its `tier`) unless `blind_trial` is given ``tier="damage"``: then every observable of a full folder is
+traced, and a false report in any of them counts as a wrong cause.
+
 Issue 10's thresholds (`THRESHOLDS`): hit without a wrong cause in ≥ 90 % of effect folders, a decoy named in
 ≤ 5 %, no-effect folders clean in ≥ 95 % (counted over every observable). All data here is synthetic: a hit is a
 recovery check (the traced carrier against the planted one), never agreement with a measurement.
@@ -57,6 +64,9 @@ from wlppm.study.residuals import residual_reports
 LEVEL = 0.01
 #: issue 10's requirements: (rate, direction) — at least / at most
 THRESHOLDS = {"hit": (0.90, "at least"), "decoy_named": (0.05, "at most"), "clean": (0.95, "at least")}
+#: the score fields that `blind_trial` also gives judged on the correction over the observables traced
+#: (``<field>_over_observables``: Bonferroni, `wlppm.study.residuals.family_wise`), for `rate_table`
+SCORES = ("hit", "hit_or_alias", "wrong_cause", "decoy_named", "clean", "success")
 #: synthesis parts of the no-effect folder of each tier (the parts the tier's observables need)
 TIERS = {"thickness": ("construction",), "suspension": ("construction", "vehicles"),
          "strains": ("construction", "vehicles", "response"), "damage": tuple(synthetic.PARTS)}
@@ -457,30 +467,33 @@ def _related(candidate: str, terms) -> bool:
     return any(t in candidate for t in terms)
 
 
-def named_causes(reports: dict, level: float = LEVEL) -> pd.DataFrame:
-    """Every candidate selected with p < `level`, over every observable: observable, candidate, rank, p."""
+def named_causes(reports: dict, level: float = LEVEL, column: str = "p_value") -> pd.DataFrame:
+    """Every candidate selected with p < `level`, over every observable: observable, candidate, rank, p.
+    ``column``: the p-value judged, each observable's own (``p_value``) or the correction over the observables
+    traced (``p_value_all_observables``, `wlppm.study.residuals.family_wise`)."""
     rows = []
     for obs, rep in reports.items():
         if "skipped" in rep:
             continue
         t = rep["trace"]
-        sel = t[t["selected"].astype(bool) & (t["p_value"] < level)]
-        rows += [{"observable": obs, "candidate": c, "rank": int(r["rank"]), "p_value": float(r["p_value"])}
+        sel = t[t["selected"].astype(bool) & (t[column] < level)]
+        rows += [{"observable": obs, "candidate": c, "rank": int(r["rank"]), "p_value": float(r[column])}
                  for c, r in sel.iterrows()]
     return pd.DataFrame(rows, columns=["observable", "candidate", "rank", "p_value"])
 
 
-def score(reports: dict, truth: dict, level: float = LEVEL) -> dict:
+def score(reports: dict, truth: dict, level: float = LEVEL, column: str = "p_value") -> dict:
     """Score traced `reports` (`residual_reports`) against the `truth` of their blind folder (see the module
-    docstring). Returns hit, hit_or_alias (the first-ranked candidate or one of its aliases carries the
-    effect), wrong_cause, decoy_named, clean, success (hit and no wrong cause), and what was named."""
-    named = named_causes(reports, level)
+    docstring), judging the p-values of `column` (`named_causes`). Returns hit, hit_or_alias (the first-ranked
+    candidate or one of its aliases carries the effect), wrong_cause, decoy_named, clean, success (hit and no
+    wrong cause), and what was named."""
+    named = named_causes(reports, level, column)
     terms = truth.get("carrier") or []
     obs = truth.get("observable")
     first, first_p, aliases = None, np.nan, ""
     if obs and "skipped" not in reports.get(obs, {"skipped": ""}):
         t = reports[obs]["trace"]
-        first, first_p = str(t.index[0]), float(t["p_value"].iloc[0])
+        first, first_p = str(t.index[0]), float(t[column].iloc[0])
         aliases = str(t["aliases"].iloc[0]) if "aliases" in t.columns else ""
     first_named = first is not None and bool(((named.observable == obs) & (named.candidate == first)).any())
     hit = first_named and carries(first, terms)
@@ -497,15 +510,22 @@ def score(reports: dict, truth: dict, level: float = LEVEL) -> dict:
 
 def blind_trial(seed: int, kind: str, *, base_seed: int | None = None, snr: float = 1.0,
                 n_permutations: int = 999, workdir=None, cache_dir=None, observables=None,
-                none_tier: str = "strains") -> dict:
+                none_tier: str = "strains", tier: str | None = None) -> dict:
     """One blind trial: a blind folder of `kind` drawn by `seed` (its no-effect folder made with `base_seed`,
     default `seed`), traced by `residual_reports` (every observable the folder has, unless `observables`;
     ``n_permutations``: 999 by default, so p-values near 0.01 are resolved: with 199 draws p < 0.01 needs the
     observed statistic above every draw, which a true p of 0.005 passes in (1 − 0.005)^199 = 37 % of folders),
     then scored against the truth, read only now.
-    ``none_tier``: the tier (`TIERS`) of a ``"none"`` trial's folder (the observables it counts over).
-    Returns the truth's kind, observable, carrier and form, and the `score` fields."""
-    tier = none_tier if kind == "none" else KINDS[kind].tier
+    ``none_tier``: the tier (`TIERS`) of a ``"none"`` trial's folder (the observables it counts over);
+    ``tier``: the tier of an effect folder (default the kind's own, the fewest files it needs; ``"damage"``: a
+    full folder, every observable traced, as ``synthesize --effect none`` writes it).
+    Returns the truth's kind, observable, carrier and form, the `score` fields judged on each observable's own
+    p-values, and the same fields suffixed ``_over_observables`` judged on the correction over the observables
+    traced (`SCORES`)."""
+    tier = none_tier if kind == "none" else (tier or KINDS[kind].tier)
+    if tier not in TIERS or (kind != "none" and not set(TIERS[KINDS[kind].tier]) <= set(TIERS[tier])):
+        raise ValueError(f"tier {tier!r} for a {kind!r} folder: expected one of {', '.join(TIERS)} with the files "
+                         f"of tier {KINDS[kind].tier if kind != 'none' else none_tier!r}")
     base = base_folder(seed if base_seed is None else base_seed, tier, cache_dir)
     d0, run = base_run(base)
     work = Path(workdir) if workdir is not None else Path(tempfile.mkdtemp(prefix="wlppm-blind-"))
@@ -518,6 +538,8 @@ def blind_trial(seed: int, kind: str, *, base_seed: int | None = None, snr: floa
            "carrier": " × ".join(truth["carrier"]) or "–", "form": truth["form"],
            "n_observables": sum("skipped" not in r for r in reports.values())}
     out.update(score(reports, truth))
+    over = score(reports, truth, column="p_value_all_observables")
+    out.update({f"{k}_over_observables": over[k] for k in SCORES})
     if workdir is None:
         shutil.rmtree(work, ignore_errors=True)
     return out
@@ -547,10 +569,15 @@ def blind_trials(seeds, kinds=QUICK_KINDS, *, none_seeds=None, bases=None, **kwa
     return pd.DataFrame(rows)
 
 
-def rate_table(trials: pd.DataFrame, confidence: float = 0.95, by_kind: bool = False) -> pd.DataFrame:
+def rate_table(trials: pd.DataFrame, confidence: float = 0.95, by_kind: bool = False,
+               over_observables: bool = False) -> pd.DataFrame:
     """The rates of issue 10 over `trials` (`blind_trials`), with exact binomial intervals and the
     requirement: hit (and success: hit without a wrong cause), wrong cause, over effect folders; decoy named over
-    decoy folders; clean over no-effect folders. ``by_kind``: the hit and decoy rates per kind too."""
+    decoy folders; clean over no-effect folders. ``by_kind``: the hit and decoy rates per kind too.
+    ``over_observables``: judged on the correction over the observables traced (`SCORES`) instead of on each
+    observable's own p-values."""
+    if over_observables:
+        trials = trials.drop(columns=list(SCORES)).rename(columns={f"{k}_over_observables": k for k in SCORES})
     effect = trials[(trials.kind != "none") & ~trials.decoy.astype(bool)]
     decoy = trials[trials.decoy.astype(bool)]
     none = trials[trials.kind == "none"]

@@ -109,6 +109,39 @@ def family_wise(reports: dict, alpha: float) -> dict:
     return family
 
 
+def named_over_observables(reports: dict) -> dict:
+    """What `reports` (`residual_reports`) name over every observable traced: each candidate significant after
+    the correction over the observables (`family_wise`), with its own and its corrected p-value, and the
+    smallest corrected p-value of all (the first-ranked candidate of some observable), named or not.
+    Returns ``{"method", "n_observables", "alpha", "named": [{observable, candidate, p_value,
+    p_value_all_observables}], "smallest": {...} or None}``."""
+    done = {k: r for k, r in reports.items() if "skipped" not in r}
+    family = next((r["family"] for r in done.values() if "family" in r), None)
+    if family is None:
+        raise ValueError("named_over_observables needs the reports of residual_reports (with their family)")
+    row = lambda o, c, t: {"observable": o, "candidate": str(c), "p_value": float(t.at[c, "p_value"]),
+                           "p_value_all_observables": float(t.at[c, "p_value_all_observables"])}
+    named = [row(o, c, r["trace"]) for o, r in done.items()
+             for c in r["trace"].index[r["trace"]["significant_all_observables"].astype(bool)]]
+    firsts = [row(o, r["trace"].index[0], r["trace"]) for o, r in done.items() if len(r["trace"])]
+    smallest = min(firsts, key=lambda x: x["p_value_all_observables"]) if firsts else None
+    return {"method": family["method"], "n_observables": family["n_observables"], "alpha": family["alpha"],
+            "named": named, "smallest": smallest}
+
+
+def format_over_observables(summary: dict) -> str:
+    """`named_over_observables` as text: the causes named over every observable, or the smallest p if none."""
+    m, alpha = summary["n_observables"], summary["alpha"]
+    head = f"== over every observable traced ({summary['method']}, alpha {alpha:g})"
+    fmt = lambda x: (f"{x['observable']}: {x['candidate']} (p = {x['p_value']:.3g} in its observable, "
+                     f"{x['p_value_all_observables']:.3g} over the {m})")
+    if summary["named"]:
+        return "\n".join([head] + ["named: " + fmt(x) for x in summary["named"]]) + "\n"
+    low = summary["smallest"]
+    return (f"{head}\nnothing named over the {m} observables at alpha {alpha:g}"
+            + (f"; the smallest: {fmt(low)}" if low else "") + "\n")
+
+
 def close_traced(d, observable: str, run=None, candidates=None, *, report: dict | None = None,
                  alpha: float = 0.05, seed: int = 0, n_folds: int = 5, n_boot: int = 200,
                  families=None, **report_kwargs) -> LoopClosure:
@@ -246,6 +279,8 @@ def run_cli(args) -> int:
     if args.json:
         doc = {"data_dir": str(d.path), "alpha": args.alpha, "n_permutations": args.permutations, "seed": args.seed,
                "family": next((r["family"] for r in out.values() if "family" in r), None)}
+        if doc["family"] is not None:
+            doc["over_observables"] = named_over_observables(out)
         for name, rep in out.items():
             if "skipped" in rep:
                 doc[name] = rep
@@ -270,6 +305,8 @@ def run_cli(args) -> int:
         print(f"skipped: {rep['skipped']}\n" if "skipped" in rep else format_report(rep, wide=args.wide))
         if name in closed:
             print(format_closure(*closed[name]))
+    if any("skipped" not in r for r in out.values()):
+        print(format_over_observables(named_over_observables(out)))
     return 0
 
 

@@ -1,5 +1,7 @@
 """Periodic PSD estimation, inverse-FFT generation and spectral fits against closed forms and known inputs."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -77,6 +79,27 @@ def test_thickness_fit_recovers_known_constants():
         se = np.median([f.stderr[name] for f in fits])
         assert abs(np.median(est) - value) < 0.5 * se + 0.05 * value
         assert est.std() == pytest.approx(se, rel=0.35)  # the Fisher standard error matches the scatter
+
+
+def test_thickness_fit_standard_errors_are_the_fisher_information_and_infinite_on_a_flat_direction():
+    """On a noise-free spectrum the fit returns the constants, and its standard errors are those of the
+    analytic Fisher information (Jᵀ J)⁻¹, J = ∂ log S / ∂(log F, log n0, H) = (1, H u/(1+u), −log(n/n0) u/(1+u)),
+    u = (n/n0)^H. A spectrum steeper than the bound on H (H = 20 > 8) leaves H on the clip, a flat direction of
+    the likelihood: its standard error is infinite, F and n0 keep finite ones, and nothing warns."""
+    n = np.arange(1, 59) / 116.0
+    F, n0, H = 100.0, 0.1, 3.0
+    fit = sp.fit_thickness_spectrum(sp.Spectrum(n, sp.thickness_psd(n, F, n0, H), 116.0))
+    assert fit.params == pytest.approx({"F": F, "n0_cpm": n0, "H": H}, rel=1e-5)
+    u = (n / n0) ** H
+    J = np.column_stack([np.ones_like(n), H * u / (1 + u), -np.log(n / n0) * u / (1 + u)])
+    se = np.sqrt(np.diag(np.linalg.inv(J.T @ J)))
+    assert [fit.stderr["F"], fit.stderr["n0_cpm"], fit.stderr["H"]] == pytest.approx([F * se[0], n0 * se[1], se[2]],
+                                                                                     rel=1e-4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        steep = sp.fit_thickness_spectrum(sp.Spectrum(n, sp.thickness_psd(n, F, n0, 20.0), 116.0))
+    assert steep.params["H"] == pytest.approx(8.0, abs=1e-3) and steep.stderr["H"] == np.inf
+    assert np.isfinite(steep.stderr["F"]) and np.isfinite(steep.stderr["n0_cpm"])
 
 
 def test_log_spectral_error_is_zero_on_average_for_the_true_model():

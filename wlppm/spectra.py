@@ -163,7 +163,9 @@ def _spectra(spectra) -> tuple[np.ndarray, np.ndarray]:
 
 def _whittle(log_model, n, g, theta0):
     """Whittle maximum likelihood: minimise Σ [log S + I/S]. Each periodogram ordinate of a Gaussian series is
-    S·χ²₂/2, so the Fisher information is Jᵀ J with J = ∂ log S / ∂θ: cov(θ) = (Jᵀ J)⁻¹."""
+    S·χ²₂/2, so the Fisher information is Jᵀ J with J = ∂ log S / ∂θ: cov(θ) = (Jᵀ J)⁻¹, inverted on its
+    eigenvectors; a parameter on a flat direction (eigenvalue ≤ 1e-12 of the largest: a clipped exponent, a
+    corner frequency below the band) has no finite bound and gets an infinite variance."""
 
     def nll(theta):
         ls = log_model(n, theta)
@@ -174,10 +176,12 @@ def _whittle(log_model, n, g, theta0):
     eps = 1e-6 * np.maximum(1.0, np.abs(theta))
     jac = np.column_stack([(log_model(n, theta + e) - log_model(n, theta - e)) / (2 * e[i])
                            for i, e in enumerate(np.diag(eps))])
-    try:
-        cov = np.linalg.inv(jac.T @ jac)
-    except np.linalg.LinAlgError:  # a flat direction: too few ordinates to fix every constant, no finite bound
-        cov = np.diag(np.full(len(theta), np.inf))
+    lam, vec = np.linalg.eigh(jac.T @ jac)
+    flat = ~(lam > 1e-12 * max(lam.max(), 0.0))
+    cov = (vec[:, ~flat] / lam[~flat]) @ vec[:, ~flat].T
+    loose = np.abs(vec[:, flat]).max(axis=1, initial=0.0) > 1e-8
+    cov[loose, :] = cov[:, loose] = np.nan
+    cov[loose, loose] = np.inf
     return theta, cov
 
 

@@ -514,7 +514,8 @@ def blind_trial(seed: int, kind: str, *, base_seed: int | None = None, snr: floa
     """One blind trial: a blind folder of `kind` drawn by `seed` (its no-effect folder made with `base_seed`,
     default `seed`), traced by `residual_reports` (every observable the folder has, unless `observables`;
     ``n_permutations``: 999 by default, so p-values near 0.01 are resolved: with 199 draws p < 0.01 needs the
-    observed statistic above every draw, which a true p of 0.005 passes in (1 − 0.005)^199 = 37 % of folders),
+    observed statistic above every draw, which a true p of 0.005 passes in (1 − 0.005)^199 = 37 % of folders;
+    an observable with p ≤ 0.01 is traced again with more draws, the second stage of `residual_reports`),
     then scored against the truth, read only now.
     ``none_tier``: the tier (`TIERS`) of a ``"none"`` trial's folder (the observables it counts over);
     ``tier``: the tier of an effect folder (default the kind's own, the fewest files it needs; ``"damage"``: a

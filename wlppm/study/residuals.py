@@ -73,7 +73,12 @@ def residual_report(d, observable: str, run=None, *, seed: int = 0, n_permutatio
             "traced": traced_cand.assign(residual=traced_res)}
 
 
-def residual_reports(d, run=None, observables=None, **kwargs) -> dict:
+#: the second stage draws enough arrangements that one draw, 1/(draws + 1), is this fraction of the corrected
+#: level alpha/m: at a true p of half that level a Monte Carlo p-value is then below it in ~97 % of runs
+SECOND_STAGE_RESOLUTION = 10
+
+
+def residual_reports(d, run=None, observables=None, second_stage: bool = True, **kwargs) -> dict:
     """`residual_report` for every observable (default: all of `OBSERVABLES`); one whose data or sub-model is
     missing gets ``{"skipped": reason}``. Keyword arguments go to `residual_report`.
 
@@ -81,8 +86,13 @@ def residual_reports(d, run=None, observables=None, **kwargs) -> dict:
     observable (a max-statistic over its candidates); over the m observables traced, Bonferroni,
     ``p_all_observables = min(1, m p)`` (column of each trace; ``significant_all_observables`` at alpha), keeps
     the chance of any false report over every candidate of every observable ≤ alpha under any dependence
-    between them. Each report gets ``family = {"method", "n_observables", "n_candidates"}``, the candidates
-    counted over all observables."""
+    between them. Each report gets ``family = {"method", "n_observables", "n_candidates", "second_stage"}``, the
+    candidates counted over all observables.
+
+    ``second_stage``: Monte Carlo p-values cannot go below 1/(draws + 1), and the correction asks for alpha/m
+    (999 draws, m = 8, alpha = 0.01: only an observed statistic above every draw passes). So an observable
+    whose smallest p-value is at most alpha after the first stage is traced again with fresh draws (another
+    seed), `SECOND_STAGE_RESOLUTION` m / alpha − 1 of them, and reports that trace (`second_stage_trace`)."""
     run = nominal_run(d) if run is None else run
     out = {}
     for name in observables or OBSERVABLES:
@@ -90,8 +100,43 @@ def residual_reports(d, run=None, observables=None, **kwargs) -> dict:
             out[name] = residual_report(d, name, run, **kwargs)
         except ValueError as err:
             out[name] = {"observable": name, "skipped": str(err)}
-    family_wise(out, kwargs.get("alpha", 0.05))
+    alpha = kwargs.get("alpha", 0.05)
+    staged = None
+    if second_stage:
+        retrace = lambda name, **again: residual_report(d, name, run, **{**kwargs, **again})
+        staged = second_stage_trace(out, retrace, alpha=alpha, n_permutations=kwargs.get("n_permutations", 1999),
+                                    seed=kwargs.get("seed", 0))
+    family_wise(out, alpha)["second_stage"] = staged
     return out
+
+
+def second_stage_trace(reports: dict, retrace, *, alpha: float, n_permutations: int, seed: int = 0) -> dict | None:
+    """The second stage of `residual_reports`, in place: each traced observable of `reports` whose smallest
+    Monte Carlo p-value is at most `alpha` (after `n_permutations` draws with `seed`) is replaced by
+    ``retrace(name, seed=, n_permutations=)`` with `SECOND_STAGE_RESOLUTION` m / alpha − 1 fresh draws (m the
+    observables traced; nothing is done when the first stage drew that many). The new report keeps the first
+    stage as ``first_stage = {"n_permutations", "seed", "p_value"}``.
+
+    The reported p-value is p₂ if p₁ ≤ alpha, else p₁, with independent draws in the two stages, so under the
+    null, for a level t ≤ alpha, P(p ≤ t) = P(p₁ ≤ alpha, p₂ ≤ t) ≤ P(p₂ ≤ t) ≤ t, and for t > alpha,
+    P(p ≤ t) ≤ P(p₁ ≤ alpha) + P(alpha < p₁ ≤ t) = P(p₁ ≤ t) ≤ t: a valid p-value at every level, so the
+    Bonferroni correction over the observables keeps its level. Returns ``{"n_permutations", "seed",
+    "observables"}`` (those traced again), or None when no second stage was needed."""
+    done = {k: r for k, r in reports.items() if "skipped" not in r}
+    need = int(np.ceil(SECOND_STAGE_RESOLUTION * len(done) / alpha)) - 1
+    if not done or need <= n_permutations:
+        return None
+    seed2 = int(np.random.SeedSequence([int(seed), 2]).generate_state(1)[0])
+    staged = []
+    for name, r in done.items():
+        t = r["trace"]
+        if t.attrs["exact"] or not t["p_value"].min() <= alpha:
+            continue
+        reports[name] = retrace(name, seed=seed2, n_permutations=need)
+        reports[name]["first_stage"] = {"n_permutations": int(n_permutations), "seed": int(seed),
+                                        "p_value": float(t["p_value"].min())}
+        staged.append(name)
+    return {"n_permutations": need, "seed": seed2, "observables": staged}
 
 
 def family_wise(reports: dict, alpha: float) -> dict:
@@ -293,6 +338,7 @@ def run_cli(args) -> int:
                          "n_candidates": rep["n_candidates"], "summary": rep["summary"], "n": rep["trace"].attrs["n"],
                          "rows": rep["rows"], "sign_convention": SIGN_CONVENTION,
                          "without_influential": _jsonable(rep["trace"].attrs["without_influential"]),
+                         "first_stage": rep.get("first_stage"),
                          "errors": json.loads(rep["errors"].reset_index().to_json(orient="records")),
                          "trace": json.loads(t.to_json(orient="records"))}
             if name in closed:
@@ -346,6 +392,10 @@ def format_report(rep: dict, wide: bool = False) -> str:
                 f"(p_value_all_observables: {family['method']})" if family else ""),
              f"\ncandidates ranked ({t.attrs['n_permutations']} draws, null: {rep['null']}"
              + ("" if wide else ", first 15") + "):"]
+    if rep.get("first_stage"):
+        fs = rep["first_stage"]
+        lines.insert(-1, f"second stage: p = {fs['p_value']:.3g} after {fs['n_permutations']} draws, so traced "
+                         f"again with {t.attrs['n_permutations']} fresh draws (seed {t.attrs['seed']})")
     with pd.option_context("display.width", 250 if wide else 100, "display.max_columns", 20, "display.max_colwidth", 80):
         lines.append((t if wide else used)[cols].to_string(float_format=lambda v: f"{v:.3g}"))
     if not wide:

@@ -170,6 +170,23 @@ def test_trace_cyclic_matches_the_exact_rotation_test():
     assert t.attrs["cyclic"]
 
 
+def test_a_candidate_on_one_lap_is_weighed_against_that_laps_rotations_alone():
+    """Two wheel paths of 40 rows, each rotated independently; a candidate that is zero on the first path and
+    carries a strong effect on the second (F-test p < 1e-20). Its statistic depends on the second lap's rotation
+    only (the group means and the residual's total sum of squares do not move), so it takes 40 values and the
+    observed one is the largest: p = 1/40 however many draws, the floor of the rotation test for such a
+    candidate (the suspension deflection's one-path effects sit on 1/232)."""
+    rng = np.random.default_rng(4)
+    n = 40
+    g = np.repeat([0, 1], n)
+    x = np.r_[np.zeros(n), smooth_lap(rng, n)]
+    y = 5 * x / x.std() + rng.normal(size=2 * n)
+    t = trace(pd.Series(y), pd.DataFrame({"x_on_path_1": x}), groups=g, cyclic=True, n_permutations=20000,
+              alpha=0.5)
+    p = t.loc["x_on_path_1", "p_value"]
+    assert abs(p - 1 / n) < 4 * np.sqrt((1 / n) * (1 - 1 / n) / 20000) + 1e-4
+
+
 def test_small_schemes_are_enumerated_exactly():
     """With at most n_permutations arrangements every one is used: the p-value equals the share of all
     arrangements whose largest partial R² reaches the observed one, computed here by itertools and lstsq."""

@@ -128,7 +128,9 @@ class NullScheme:
 
 _LAP = ("rows along a closed lap are autocorrelated (a smooth hidden field round the track): an independent "
         "random rotation of each wheel path's lap keeps that dependence and breaks only the alignment with the "
-        "candidates (exact for any stationary field round the lap)")
+        "candidates (exact for any stationary field round the lap); a candidate that is non-zero on one wheel path "
+        "only is weighed against that lap's rotations alone, so its p-value cannot go below 1 / (rows round the "
+        "lap)")
 _PANEL = ("station x epoch rows: whole stations rotated round each lap and the epochs by one circular block "
           "permutation for all stations (block length from the autocorrelation; a rotation with fewer than 50 "
           "epochs), so a smooth field over the stations and a smooth series in time are both kept; the residual "

@@ -9,9 +9,10 @@ import itertools
 import numpy as np
 import pandas as pd
 import pytest
+from scipy import stats
 
 from wlppm.validation import trace
-from wlppm.validation.nulls import block_length
+from wlppm.validation.nulls import PhaseDraws, block_length
 from wlppm.validation.simulate import FORMS, ar1, null_rates, power, smooth_lap
 
 
@@ -185,6 +186,44 @@ def test_a_candidate_on_one_lap_is_weighed_against_that_laps_rotations_alone():
               alpha=0.5)
     p = t.loc["x_on_path_1", "p_value"]
     assert abs(p - 1 / n) < 4 * np.sqrt((1 / n) * (1 - 1 / n) / 20000) + 1e-4
+    # random Fourier phases keep each lap's spectrum as a rotation does, but are a continuum: no floor
+    phase = trace(pd.Series(y), pd.DataFrame({"x_on_path_1": x}), groups=g, null="phase", n_permutations=20000,
+                  alpha=0.5)
+    assert phase.loc["x_on_path_1", "p_value"] == pytest.approx(1 / 20001)
+
+
+def test_phase_draws_keep_each_laps_periodogram_and_hold_rotations():
+    """A phase draw keeps each lap's mean, sum of squares and periodogram |FFT| (Parseval); the phases
+    u_k = −k s / m (mod 1) of a lap of m rows are the rotation by s rows (the shift theorem), Nyquist sign
+    (−1)^s included."""
+    rng = np.random.default_rng(2)
+    sizes = [40, 37]
+    codes = np.repeat([0, 1], sizes)
+    starts = np.array([0, 40])
+    e = rng.normal(size=codes.size)
+    rows = np.array(np.broadcast_to(np.arange(codes.size), (6, codes.size)))
+    E = PhaseDraws(rows, rng.random((6, codes.size)), starts, np.array(sizes)).apply(e)
+    for s0, m in zip(starts, sizes):
+        lap, new = e[s0:s0 + m], E[:, s0:s0 + m]
+        assert np.allclose(new.mean(axis=1), lap.mean()) and np.allclose((new**2).sum(axis=1), lap @ lap)
+        assert np.allclose(np.abs(np.fft.rfft(new, axis=1)), np.abs(np.fft.rfft(lap)))
+    shift = np.array([3, 5])
+    u = np.zeros(codes.size)
+    for s0, m, k in zip(starts, sizes, shift):
+        u[s0:s0 + m // 2 + 1] = (-np.arange(m // 2 + 1) * k / m) % 1.0
+        if m % 2 == 0:  # the Nyquist coefficient's factor is (-1)^k: u < 1/2 gives -1
+            u[s0 + m // 2] = 0.25 if k % 2 else 0.75
+    R = PhaseDraws(rows[:1], u[None, :], starts, np.array(sizes)).apply(e)[0]
+    assert np.allclose(R, np.r_[np.roll(e[:40], 3), np.roll(e[40:], 5)])
+
+
+def test_phase_null_holds_its_level_on_smooth_laps():
+    """Pure noise round two laps of 58 rows (smooth Gaussian fields plus white noise, half the candidates as
+    smooth): random phases, exact for a stationary Gaussian field, report something in about alpha of 1000
+    runs (within the binomial 99.9 % band) at 0.05 and 0.01."""
+    rates = null_rates("smooth_lap", runs=1000, seed=7, schemes=("respecting",), null="phase")
+    for a, hits in zip(rates.alpha, rates.hits):
+        assert stats.binom.ppf(0.0005, 1000, a) <= hits <= stats.binom.ppf(0.9995, 1000, a), (a, hits)
 
 
 def test_small_schemes_are_enumerated_exactly():

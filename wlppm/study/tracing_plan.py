@@ -131,6 +131,12 @@ _LAP = ("rows along a closed lap are autocorrelated (a smooth hidden field round
         "candidates (exact for any stationary field round the lap); a candidate that is non-zero on one wheel path "
         "only is weighed against that lap's rotations alone, so its p-value cannot go below 1 / (rows round the "
         "lap)")
+_PROFILE_LAP = ("rows every few centimetres along a closed lap, driven by the profile, which is a smooth "
+                "stationary Gaussian field (ISO 8608; the seed paper's displacement spectra): random phases of "
+                "each wheel path's Fourier coefficients keep the lap's spectrum, so its autocorrelation, and break "
+                "only the alignment with the candidates (exact for a stationary Gaussian field round the lap). The "
+                "lap's rotations would keep it too, but there are only as many as rows, so a candidate that is "
+                "non-zero on one wheel path only could not go below p = 1 / (rows round the lap)")
 _PANEL = ("station x epoch rows: whole stations rotated round each lap and the epochs by one circular block "
           "permutation for all stations (block length from the autocorrelation; a rotation with fewer than 50 "
           "epochs), so a smooth field over the stations and a smooth series in time are both kept; the residual "
@@ -171,8 +177,8 @@ NULL_SCHEMES = {
         "about the type's mean (weighted least squares); a bias of one gauge type (its indicator) is a candidate "
         "like any other, tested against the shuffles within stations",
         units=("wheel_path", "station"), weighting="by:gauge"),
-    "suspension_deflection": NullScheme("rotation", "distance_m", "segment", _LAP),
-    "profile_change": NullScheme("rotation", "distance_m", "segment", _LAP),
+    "suspension_deflection": NullScheme("phase", "distance_m", "segment", _PROFILE_LAP),
+    "profile_change": NullScheme("phase", "distance_m", "segment", _PROFILE_LAP),
     "rut_depth_panel": NullScheme("panel", "station", "segment", _PANEL, units=("wheel_path", "station"),
                                   time="cycles", unit_scheme="rotation", weighting="by:cycles",
                                   demean=("wheel_path", "cycles")),

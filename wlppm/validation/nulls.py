@@ -10,6 +10,14 @@ and only its alignment with the candidates is broken:
 ``rotation``      each group is a closed lap with its rows in order; an independent random rotation per group.
                   Exact under exchangeability (the rotations are a subgroup of the permutations) and under any
                   stationary process round the lap (a toroidal-shift test).
+``phase``         each group is a closed lap with its rows in order: random phases of its discrete Fourier
+                  coefficients (the mean, and the Nyquist coefficient of an even lap up to its sign, kept), an
+                  independent set per group. The surrogate keeps the lap's periodogram, so its circular
+                  autocorrelation exactly; a rotation is the special case of phases linear in the frequency.
+                  Exact for a stationary Gaussian field round the lap, whose Fourier coefficients are
+                  independent with uniform phases (Theiler et al. 1992): a rotation has only as many
+                  arrangements as rows, so a candidate that lives on one lap cannot reach p < 1/rows under it;
+                  random phases can. Rows must carry the same noise variance round the lap.
 ``block``         each group is an ordered open line (epochs, intervals, distance): a circular block
                   permutation: the line is wrapped into a circle, cut at a random offset into blocks of
                   `block_length` rows, and the blocks are put in a random order (Politis & Romano 1992's
@@ -70,7 +78,7 @@ import numpy as np
 import pandas as pd
 from scipy.fft import dct, idct
 
-SCHEMES = ("exchangeable", "within", "rotation", "block", "spectral", "panel", "cluster")
+SCHEMES = ("exchangeable", "within", "rotation", "phase", "block", "spectral", "panel", "cluster")
 UNIT_SCHEMES = ("exchangeable", "rotation", "block")
 TIME_SCHEMES = ("block", "spectral")
 
@@ -222,6 +230,29 @@ class SpectralDraws:
         return out
 
 
+class PhaseDraws(SpectralDraws):
+    """`b` random-phase rearrangements of closed laps (the ``phase`` scheme): the discrete Fourier coefficient
+    k of each lap (rows ``starts[i] : starts[i] + sizes[i]``) turned by the angle 2π ``u[:, start + k]`` (u in
+    [0, 1)), the mean kept and the Nyquist coefficient of an even lap multiplied by ±1 (sign of u − 1/2). Each
+    is an orthogonal transform of the lap (Parseval), so the sum of squares is kept, as for a permutation."""
+
+    def __init__(self, rows: np.ndarray, u: np.ndarray, starts: np.ndarray, sizes: np.ndarray):
+        super().__init__(rows, u, starts, sizes)
+
+    def apply(self, e: np.ndarray) -> np.ndarray:
+        E = np.asarray(e, float)[self.rows]
+        out = np.empty_like(E)
+        for s0, m in zip(self.starts, self.sizes):
+            s0, m = int(s0), int(m)
+            C = np.fft.rfft(E[:, s0:s0 + m], axis=1)
+            turn = np.exp(2j * np.pi * self.signs[:, s0:s0 + C.shape[1]])
+            turn[:, 0] = 1.0
+            if m % 2 == 0:
+                turn[:, -1] = np.where(self.signs[:, s0 + C.shape[1] - 1] < 0.5, -1.0, 1.0)
+            out[:, s0:s0 + m] = np.fft.irfft(C * turn, n=m, axis=1)
+        return out
+
+
 def rearranged(e: np.ndarray, draws) -> np.ndarray:
     """The (b, n) rearranged residuals of a chunk of draws: source rows (a permutation scheme) or
     `SpectralDraws`."""
@@ -267,6 +298,7 @@ class Null:
     panel: tuple | None = None
     spectral: bool = False
     clusters: np.ndarray | None = None
+    phases: bool = False
 
     @property
     def log10_size(self) -> float:
@@ -277,6 +309,8 @@ class Null:
             return float(sum(math.log10(s) if k == 1 else min(math.lgamma(s + 1), math.log(s) + math.lgamma(k + 1)) / math.log(10)
                              for s, k in zip(sizes, nb)))
         flips = lambda sizes: float(np.sum(np.asarray(sizes) - 1)) * math.log10(2.0)
+        if self.phases:  # a continuum of arrangements
+            return math.inf
         if self.clusters is not None:
             sizes, strata = _cluster_strata(self.codes, self.clusters)
             fact = lambda m: math.lgamma(m + 1) / math.log(10)
@@ -299,6 +333,10 @@ class Null:
         """(b, n) source rows of `b` random arrangements (`SpectralDraws` for a spectral scheme)."""
         if self.clusters is not None:
             return cluster_draws(rng, b, self.codes, self.clusters)
+        if self.phases:
+            starts, sizes = _group_starts(self.codes)
+            rows = np.array(np.broadcast_to(np.arange(self.codes.size), (b, self.codes.size)))
+            return PhaseDraws(rows, rng.random((b, self.codes.size)), starts, sizes)
         if self.panel is None:
             if self.spectral:
                 starts, sizes = self._lines()
@@ -403,6 +441,9 @@ def make_null(scheme: str, codes: np.ndarray, residual: np.ndarray, *, length=No
         length = None
     if scheme == "spectral":
         return Null(scheme, codes, sizes.copy(), f"{SPECTRAL_TEXT} of each ordered line", spectral=True)
+    if scheme == "phase":
+        return Null(scheme, codes, sizes.copy(), "random phases of the Fourier coefficients (mean and periodogram "
+                    "kept) of each wheel path's lap, independently", phases=True)
     if scheme == "cluster":
         if clusters is None:
             raise ValueError("null='cluster' needs the cluster of each row (units=)")

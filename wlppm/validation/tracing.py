@@ -553,6 +553,8 @@ def trace(residual, candidates: pd.DataFrame, seed: int = 0, n_permutations: int
       - ``exchangeable`` / ``within``: uniform permutations (within `groups`): independent rows;
       - ``rotation``: each group a closed lap in `order` (stations, profile points), rotated at random: a
         smooth hidden field along the lap;
+      - ``phase``: each group a closed lap in `order`: random phases of its Fourier coefficients (its
+        periodogram kept): a smooth Gaussian field along the lap, without the rotation's floor of 1/rows;
       - ``block``: each group an ordered open line in `order` (epochs, intervals, distance): circular block
         permutations, blocks from the residual's autocorrelation (`nulls.block_length`) or `block_length`:
         a smooth hidden series in time, an AR process along a line;
@@ -618,10 +620,10 @@ def _setup(residual, candidates, scheme: str, max_missing: float, studentize, pe
     n = len(r.labels)
     if n < 4:
         raise ValueError(f"only {n} row(s) have a finite residual and every usable candidate; trace needs at least 4")
-    if scheme in ("rotation", "block", "spectral", "panel") and n < r.n_finite:
+    if scheme in ("rotation", "phase", "block", "spectral", "panel") and n < r.n_finite:
         r.messages.append(f"{scheme}: {r.n_finite - n} row(s) with a finite residual left out, so the lines are "
                           "rearranged without them")
-    if scheme == "rotation" and np.bincount(r.codes).min() < 4:
+    if scheme in ("rotation", "phase") and np.bincount(r.codes).min() < 4:
         raise ValueError("cyclic: every group needs at least 4 rows round its lap")
     return r, weighting
 

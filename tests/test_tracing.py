@@ -201,8 +201,7 @@ def test_phase_draws_keep_each_laps_periodogram_and_hold_rotations():
     codes = np.repeat([0, 1], sizes)
     starts = np.array([0, 40])
     e = rng.normal(size=codes.size)
-    rows = np.array(np.broadcast_to(np.arange(codes.size), (6, codes.size)))
-    E = PhaseDraws(rows, rng.random((6, codes.size)), starts, np.array(sizes)).apply(e)
+    E = PhaseDraws(rng.random((6, codes.size)), starts, np.array(sizes)).apply(e)
     for s0, m in zip(starts, sizes):
         lap, new = e[s0:s0 + m], E[:, s0:s0 + m]
         assert np.allclose(new.mean(axis=1), lap.mean()) and np.allclose((new**2).sum(axis=1), lap @ lap)
@@ -213,7 +212,7 @@ def test_phase_draws_keep_each_laps_periodogram_and_hold_rotations():
         u[s0:s0 + m // 2 + 1] = (-np.arange(m // 2 + 1) * k / m) % 1.0
         if m % 2 == 0:  # the Nyquist coefficient's factor is (-1)^k: u < 1/2 gives -1
             u[s0 + m // 2] = 0.25 if k % 2 else 0.75
-    R = PhaseDraws(rows[:1], u[None, :], starts, np.array(sizes)).apply(e)[0]
+    R = PhaseDraws(u[None, :], starts, np.array(sizes)).apply(e)[0]
     assert np.allclose(R, np.r_[np.roll(e[:40], 3), np.roll(e[40:], 5)])
 
 

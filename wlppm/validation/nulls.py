@@ -230,33 +230,34 @@ class SpectralDraws:
         return out
 
 
-class PhaseDraws(SpectralDraws):
+class PhaseDraws:
     """`b` random-phase rearrangements of closed laps (the ``phase`` scheme): the discrete Fourier coefficient
     k of each lap (rows ``starts[i] : starts[i] + sizes[i]``) turned by the angle 2π ``u[:, start + k]`` (u in
-    [0, 1)), the mean kept and the Nyquist coefficient of an even lap multiplied by ±1 (sign of u − 1/2). Each
-    is an orthogonal transform of the lap (Parseval), so the sum of squares is kept, as for a permutation."""
+    [0, 1), shape (b, n)), the mean kept and the Nyquist coefficient of an even lap multiplied by ±1 (sign of
+    u − 1/2). Each is an orthogonal transform of the lap (Parseval), so the sum of squares is kept, as for a
+    permutation."""
 
-    def __init__(self, rows: np.ndarray, u: np.ndarray, starts: np.ndarray, sizes: np.ndarray):
-        super().__init__(rows, u, starts, sizes)
+    def __init__(self, u: np.ndarray, starts: np.ndarray, sizes: np.ndarray):
+        self.u, self.starts, self.sizes = u, np.asarray(starts), np.asarray(sizes)
+        self.shape = u.shape
 
     def apply(self, e: np.ndarray) -> np.ndarray:
-        E = np.asarray(e, float)[self.rows]
-        out = np.empty_like(E)
-        for s0, m in zip(self.starts, self.sizes):
-            s0, m = int(s0), int(m)
-            C = np.fft.rfft(E[:, s0:s0 + m], axis=1)
-            turn = np.exp(2j * np.pi * self.signs[:, s0:s0 + C.shape[1]])
+        e = np.asarray(e, float)
+        out = np.empty(self.shape)
+        for s0, m in zip(self.starts.astype(int), self.sizes.astype(int)):
+            C = np.fft.rfft(e[s0:s0 + m])[None, :]
+            turn = np.exp(2j * np.pi * self.u[:, s0:s0 + C.shape[1]])
             turn[:, 0] = 1.0
             if m % 2 == 0:
-                turn[:, -1] = np.where(self.signs[:, s0 + C.shape[1] - 1] < 0.5, -1.0, 1.0)
+                turn[:, -1] = np.where(self.u[:, s0 + C.shape[1] - 1] < 0.5, -1.0, 1.0)
             out[:, s0:s0 + m] = np.fft.irfft(C * turn, n=m, axis=1)
         return out
 
 
 def rearranged(e: np.ndarray, draws) -> np.ndarray:
-    """The (b, n) rearranged residuals of a chunk of draws: source rows (a permutation scheme) or
-    `SpectralDraws`."""
-    return draws.apply(e) if isinstance(draws, SpectralDraws) else e[draws]
+    """The (b, n) rearranged residuals of a chunk of draws: source rows (a permutation scheme),
+    `SpectralDraws` or `PhaseDraws`."""
+    return draws.apply(e) if isinstance(draws, (SpectralDraws, PhaseDraws)) else e[draws]
 
 
 def _random_signs(rng: np.random.Generator, b: int, sizes: np.ndarray) -> np.ndarray:
@@ -334,9 +335,7 @@ class Null:
         if self.clusters is not None:
             return cluster_draws(rng, b, self.codes, self.clusters)
         if self.phases:
-            starts, sizes = _group_starts(self.codes)
-            rows = np.array(np.broadcast_to(np.arange(self.codes.size), (b, self.codes.size)))
-            return PhaseDraws(rows, rng.random((b, self.codes.size)), starts, sizes)
+            return PhaseDraws(rng.random((b, self.codes.size)), *_group_starts(self.codes))
         if self.panel is None:
             if self.spectral:
                 starts, sizes = self._lines()

@@ -5,6 +5,7 @@ Clopper-Pearson intervals against the issue's thresholds, the rates per kind, an
 
     PYTHONPATH=. python benchmarks/blind_rates.py [--seeds 40] [--bases 8] [--none-seeds 40]
                                                   [--damage-seeds 0] [--permutations 999] [--csv out.csv]
+                                                  [--oracle]
 
 ``--bases B``: the effect and decoy folders of seed s are made from the no-effect folder of seed s mod B (each
 no-effect folder with strain gauges costs a back-calculation); 0 = every seed its own. The no-effect trials
@@ -13,7 +14,9 @@ always use their own folder (``--none-tier``, default strains: thickness, suspen
 for each: about a minute each). ``--tier damage``: the quick kinds' effects too are written into full folders
 (every observable traced, as on a ``synthesize --effect none`` folder), and the no-effect folders are full.
 The table is printed twice: judged on each observable's own p-values, and on the correction over the
-observables traced (Bonferroni, the trace's ``p_value_all_observables``).
+observables traced (Bonferroni, the trace's ``p_value_all_observables``). ``--oracle``: each effect folder is also
+traced by a trace told the truth (`blind.oracle_trace`: the planted effect as its only candidate, or only the
+candidates carrying the carrier), and the hits of the trace are printed per kind beside those two bounds.
 """
 
 from __future__ import annotations
@@ -39,10 +42,11 @@ def main() -> None:
     ap.add_argument("--permutations", type=int, default=999)
     ap.add_argument("--snr", type=float, default=1.0)
     ap.add_argument("--csv", default=None, help="write every trial to this CSV")
+    ap.add_argument("--oracle", action="store_true", help="also the bounds of a trace told the truth")
     args = ap.parse_args()
 
     t0 = time.perf_counter()
-    kw = dict(n_permutations=args.permutations, snr=args.snr)
+    kw = dict(n_permutations=args.permutations, snr=args.snr, oracle=args.oracle)
     none_tier = args.none_tier or args.tier or "strains"
     trials = [blind.blind_trials(range(args.seeds), blind.QUICK_KINDS, none_seeds=[], bases=args.bases or None,
                                  tier=args.tier, **kw),
@@ -68,6 +72,13 @@ def main() -> None:
             print(f"\njudged on {title}:")
             print(rates[["rate", "what", "folders", "count", "value", "95% interval", "required", "meets"]]
                   .to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+        if args.oracle:
+            b = blind.oracle_table(t)
+            for key in ("method", "carrier", "planted"):
+                b[key] = [f"{k}/{n} [{lo:.2f}, {hi:.2f}]" for k, n, lo, hi in
+                          zip(b[key], b.folders, b[f"{key}_low"], b[f"{key}_high"])]
+            print("\nhits over the observables: the trace, and a trace told the carrier or the planted effect:")
+            print(b[["kind", "folders", "method", "carrier", "planted"]].to_string(index=False))
         missed = t[(t.kind != "none") & ~t.decoy & ~t.success]
         print("\nmisses (first-ranked candidate, its p, what was named):")
         print(missed[["kind", "carrier", "form", "first_candidate", "first_p", "named"]].to_string(index=False))

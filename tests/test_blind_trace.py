@@ -17,7 +17,9 @@ import pandas as pd
 import pytest
 from scipy import stats
 
+from wlppm import data
 from wlppm.study import blind
+from wlppm.study.observables import observation
 from wlppm.study.residuals import family_wise
 
 SEEDS = range(6)
@@ -60,6 +62,43 @@ def test_the_planted_effect_has_the_stated_size_and_only_its_file_changes(tmp_pa
     # construction, up to the 6 significant digits of the files)
     assert diff.std(ddof=0) == pytest.approx(truth["effect_sd"], rel=1e-3)
     assert truth["decoy"] == k.decoy and (truth["carrier"] == []) == k.decoy
+
+
+def test_oracle_sees_the_planted_effect_itself(tmp_path):
+    """`oracle_trace`'s planted effect is what the generator added (its standard deviation over the rows is the
+    truth's effect_sd); its partial R² is the closed form with one mean per wheel path removed; a strong effect
+    reaches the Monte Carlo floor 1/(draws + 1); a decoy and a no-effect folder have no bound."""
+    src = blind.base_folder(7, "thickness", tmp_path / "cache")
+    d0, run = blind.base_run(src)
+    folder, truth = blind.write_blind(tmp_path / "blind", "thickness_station", 3, src, snr=3.0, run=run)
+    d = data.load(folder)
+    planted = blind.planted_effect(d, truth, run)
+    assert planted.std(ddof=0) == pytest.approx(truth["effect_sd"], rel=1e-3)
+    bound = blind.oracle_trace(d, truth, run, n_permutations=199)
+    assert bound["p_planted"] == pytest.approx(1 / 200) and bound["p_carrier"] == pytest.approx(1 / 200)
+    assert bound["n_carrier"] > 1 and blind.carries(bound["first_carrier"], truth["carrier"])
+    obs = observation(d, "basecourse_thickness", run)
+    path = obs.index.get_level_values("wheel_path")
+    e = obs["residual"] - obs["residual"].groupby(path).transform("mean")
+    z = planted - planted.groupby(path).transform("mean")
+    assert bound["r2_planted"] == pytest.approx(float((e @ z) ** 2 / ((e @ e) * (z @ z))), rel=1e-9)
+    for kind in ("thickness_decoy", "none"):
+        f, t = blind.write_blind(tmp_path / kind, kind, 3, src, run=run)
+        out = blind.oracle_trace(data.load(f), t, run, n_permutations=199)
+        assert np.isnan(out["p_planted"]) and np.isnan(out["p_carrier"]) and out["n_carrier"] == 0
+
+
+def test_oracle_table_counts_the_bounds_per_kind():
+    rows = [{"kind": "strain_station", "decoy": False, "success_over_observables": i < 1,
+             "oracle_carrier_hit": i < 2, "oracle_planted_hit": i < 3} for i in range(4)]
+    rows += [{"kind": "none", "decoy": False, "success_over_observables": False, "oracle_carrier_hit": False,
+              "oracle_planted_hit": False},
+             {"kind": "strain_decoy", "decoy": True, "success_over_observables": False,
+              "oracle_carrier_hit": False, "oracle_planted_hit": False}]
+    t = blind.oracle_table(pd.DataFrame(rows)).set_index("kind")
+    assert list(t.index) == ["strain_station", "all"]
+    assert t.loc["all", ["folders", "method", "carrier", "planted"]].tolist() == [4, 1, 2, 3]
+    assert (t.loc["all", "planted_low"], t.loc["all", "planted_high"]) == blind.clopper_pearson(3, 4)
 
 
 def test_carrier_names_match_transforms_and_products_not_parts():

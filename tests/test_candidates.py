@@ -136,3 +136,18 @@ def test_duplicate_rule_matches_pairwise_correlations_with_missing_rows():
     r = np.corrcoef(both["x"], both["near"])[0, 1]
     assert abs(r) > 0.999 and "near" not in c and "other" in c
     assert c.attrs["catalogue"].loc["near", "note"] == f"dropped: near duplicate of x (r = {r:.4f})"
+
+
+def test_shapes_of_a_covariate_by_their_definition(tables):
+    """A covariate (the temperature of a time series' rows) gets the shapes a property gets; a shape of a
+    column that is in neither table is an error."""
+    props, terms, cov, _ = tables
+    c = build_candidates(props, terms, cov, shapes=["temperature_C"])
+    t = cov["temperature_C"]
+    q3 = np.quantile(t, 0.75)
+    np.testing.assert_allclose(c[f"hinge(temperature_C > {q3:.4g})"], np.clip(t - q3, 0, None))
+    np.testing.assert_allclose(c[f"step(temperature_C > {np.median(t):.4g})"], (t > np.median(t)).astype(float))
+    assert c.attrs["catalogue"].at[f"hinge(temperature_C > {q3:.4g})", "sources"] == "temperature_C"
+    assert not any("asphalt_thickness_mm >" in k for k in c.columns)
+    with pytest.raises(ValueError, match="not a column of properties or covariates"):
+        build_candidates(props, terms, cov, shapes=["humidity_pct"])

@@ -57,7 +57,8 @@ import pandas as pd
 from scipy import stats
 
 from wlppm import data, synthetic
-from wlppm.study.observables import OBSERVABLE_FILES, nominal_run, observation
+from wlppm.study import tracing_plan
+from wlppm.study.observables import OBSERVABLE_FILES, nominal_run, observable_builder, observation
 from wlppm.study.residuals import residual_reports
 
 #: significance level of every score (issue 10: "with p < 0.01")
@@ -508,9 +509,59 @@ def score(reports: dict, truth: dict, level: float = LEVEL, column: str = "p_val
                                zip(named.observable, named.candidate, named.p_value))}
 
 
+#: Monte Carlo draws of `oracle_trace`: one draw, 1/20 000, is a twentieth of 0.01 / 8 (a full folder's
+#: eight observables), so the bound is resolved where the correction over the observables judges it
+ORACLE_PERMUTATIONS = 19999
+
+
+def planted_effect(d, truth: dict, run=None) -> pd.Series:
+    """The effect planted in blind folder `d`, on the rows of its truth's observable: the observable on `d` less
+    the observable on its no-effect base (``truth["base"]``), both under the base's nominal run (or `run`)."""
+    d0, run0 = base_run(truth["base"])
+    run = run0 if run is None else run
+    build = observable_builder(truth["observable"])
+    measured = build(d, run)[0]
+    return (measured - build(d0, run)[0]).reindex(measured.index)
+
+
+def oracle_trace(d, truth: dict, run=None, *, seed: int = 0, n_permutations: int = ORACLE_PERMUTATIONS) -> dict:
+    """What a trace told the truth would reach on blind folder `d` (a bound on the tracer, not a method): the
+    truth's observable traced under its documented null, like `residual_reports`, on
+
+    - **planted**: the planted effect itself as the only candidate, its carrier and its form known, so the
+      only limit is the information in the rows (the effect is the observable on `d` less the observable on its
+      no-effect base, ``truth["base"]``, under the same nominal run `run`);
+    - **carrier**: only the systematic candidates that carry the truth's carrier (`carries`), the carrier
+      known but not the form (what the shapes of a carrier lose to a form they do not hold, and to their
+      number).
+
+    Returns ``p_planted``, ``r2_planted`` (its partial R² over the rows traced), ``p_carrier`` (NaN if no
+    candidate carries the carrier), ``n_carrier`` candidates and ``first_carrier``. For a decoy or a no-effect
+    folder (no carrier) every field is NaN or empty."""
+    out = {"p_planted": np.nan, "r2_planted": np.nan, "p_carrier": np.nan, "n_carrier": 0, "first_carrier": ""}
+    obs = truth.get("observable")
+    if not obs or truth.get("decoy") or not truth.get("carrier"):
+        return out
+    run = base_run(truth["base"])[1] if run is None else run
+    measured, predicted, basic = observable_builder(obs)(d, run)
+    planted = planted_effect(d, truth, run)
+    residual = measured - predicted
+    kw = dict(seed=int(seed), n_permutations=int(n_permutations), alpha=LEVEL, influence=False)
+    t, _, _ = tracing_plan.trace_observable(residual, pd.DataFrame({"planted effect": planted}), obs,
+                                            systematic=False, **kw)
+    out.update(p_planted=float(t["p_value"].iloc[0]), r2_planted=float(t["partial_r2"].iloc[0]))
+    cand = tracing_plan.systematic_candidates(basic, obs)
+    keep = [c for c in cand.columns if carries(c, truth["carrier"])]
+    if keep:
+        sub = cand[keep]
+        t, _, _ = tracing_plan.trace_observable(residual, sub, obs, systematic=False, **kw)
+        out.update(p_carrier=float(t["p_value"].iloc[0]), n_carrier=len(keep), first_carrier=str(t.index[0]))
+    return out
+
+
 def blind_trial(seed: int, kind: str, *, base_seed: int | None = None, snr: float = 1.0,
                 n_permutations: int = 999, workdir=None, cache_dir=None, observables=None,
-                none_tier: str = "strains", tier: str | None = None) -> dict:
+                none_tier: str = "strains", tier: str | None = None, oracle: bool = False) -> dict:
     """One blind trial: a blind folder of `kind` drawn by `seed` (its no-effect folder made with `base_seed`,
     default `seed`), traced by `residual_reports` (every observable the folder has, unless `observables`;
     ``n_permutations``: 999 by default, so p-values near 0.01 are resolved: with 199 draws p < 0.01 needs the
@@ -520,6 +571,8 @@ def blind_trial(seed: int, kind: str, *, base_seed: int | None = None, snr: floa
     ``none_tier``: the tier (`TIERS`) of a ``"none"`` trial's folder (the observables it counts over);
     ``tier``: the tier of an effect folder (default the kind's own, the fewest files it needs; ``"damage"``: a
     full folder, every observable traced, as ``synthesize --effect none`` writes it).
+    ``oracle``: also the bounds of `oracle_trace`, as ``oracle_<field>``, and whether each would pass the
+    correction over the observables (``oracle_planted_hit``, ``oracle_carrier_hit``: m p < `LEVEL`).
     Returns the truth's kind, observable, carrier and form, the `score` fields judged on each observable's own
     p-values, and the same fields suffixed ``_over_observables`` judged on the correction over the observables
     traced (`SCORES`)."""
@@ -541,6 +594,11 @@ def blind_trial(seed: int, kind: str, *, base_seed: int | None = None, snr: floa
     out.update(score(reports, truth))
     over = score(reports, truth, column="p_value_all_observables")
     out.update({f"{k}_over_observables": over[k] for k in SCORES})
+    if oracle:
+        bound = oracle_trace(d, truth, run, seed=int(seed))
+        out.update({f"oracle_{k}": v for k, v in bound.items()})
+        for k in ("planted", "carrier"):
+            out[f"oracle_{k}_hit"] = bool(out["n_observables"] * bound[f"p_{k}"] < LEVEL)
     if workdir is None:
         shutil.rmtree(work, ignore_errors=True)
     return out
@@ -567,6 +625,25 @@ def blind_trials(seeds, kinds=QUICK_KINDS, *, none_seeds=None, bases=None, **kwa
         else (lambda s: list(bases)[s % len(bases)])
     rows = [blind_trial(s, k, base_seed=pick(s), **kwargs) for s in seeds for k in kinds]
     rows += [blind_trial(s, "none", **kwargs) for s in (seeds if none_seeds is None else none_seeds)]
+    return pd.DataFrame(rows)
+
+
+def oracle_table(trials: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame:
+    """Per kind of effect and over all, the hit rate judged over the observables (`SCORES`' success) beside the
+    two bounds of `oracle_trace` (trials of `blind_trials` with ``oracle=True``): the rate at which a trace
+    told the carrier (``carrier``), or the planted effect itself (``planted``), passes the correction over the
+    observables. What the method loses to the bound is its own; what the planted bound misses is not in the data
+    at this signal-to-noise ratio."""
+    effect = trials[(trials.kind != "none") & ~trials.decoy.astype(bool)]
+    rows = []
+    for kind, sub in [*effect.groupby("kind"), ("all", effect)]:
+        row = {"kind": kind, "folders": len(sub)}
+        for key, col in (("method", "success_over_observables"), ("carrier", "oracle_carrier_hit"),
+                         ("planted", "oracle_planted_hit")):
+            k = int(sub[col].sum())
+            lo, hi = clopper_pearson(k, len(sub), confidence)
+            row.update({key: k, f"{key}_rate": k / len(sub), f"{key}_low": lo, f"{key}_high": hi})
+        rows.append(row)
     return pd.DataFrame(rows)
 
 

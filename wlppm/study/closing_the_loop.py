@@ -468,9 +468,22 @@ def book_trials(n_seeds: int, n_none: int, mystery_seed: int) -> tuple[pd.DataFr
     def compute():
         t0 = time.perf_counter()
         trials = pd.concat([
-            blind.blind_trials(range(n_seeds), blind.QUICK_KINDS, none_seeds=[mystery_seed], bases=[mystery_seed]),
+            blind.blind_trials(range(n_seeds), blind.QUICK_KINDS, none_seeds=[mystery_seed], bases=[mystery_seed],
+                               oracle=True),
             blind.blind_trials([], none_seeds=range(100, 100 + n_none), none_tier="suspension")], ignore_index=True)
         return trials, time.perf_counter() - t0
 
-    return cache.cached("blind_trials", (int(n_seeds), int(n_none), int(mystery_seed)), compute,
+    return cache.cached("blind_trials", (int(n_seeds), int(n_none), int(mystery_seed), "oracle"), compute,
                         cache.cache_dir("closing_the_loop"))
+
+
+def bounds_table(trials: pd.DataFrame):
+    """`blind.oracle_table` as a page table: per kind, the method's hits beside those of a trace told the carrier
+    or the planted effect, judged over the observables."""
+    t = blind.oracle_table(trials)
+    t["kind"] = t["kind"].str.replace("_", " ")
+    for key in ("method", "carrier", "planted"):
+        t[key] = [f"{k}/{n} ({lo:.0%} to {hi:.0%})" for k, n, lo, hi in
+                  zip(t[key], t.folders, t[f"{key}_low"], t[f"{key}_high"])]
+    return report.table(t, {"kind": "kind", "folders": "folders", "method": "the trace (95 % interval)",
+                            "carrier": "told the carrier", "planted": "told the planted effect"})

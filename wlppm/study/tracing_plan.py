@@ -10,7 +10,9 @@ station x epoch panel each property times each covariate that changes over the e
 the season or the traffic), each indicator times each property (and for strains each term: an effect on one gauge
 type), and the inverse, log and power −2 of each thickness, modulus and deflection per load (layered-elastic
 strains and laws of damage go as powers of these), the shapes of each property that varies (`shape_columns`: hinges
-and steps at its quartiles, a bend and an S: an effect is seldom linear in its carrier) and the product of each
+and steps at its quartiles, a bend and an S: an effect is seldom linear in its carrier), the same shapes of each
+covariate that varies over the rows of a series in time that is not centred per epoch (the rut increments'
+interval temperature and cycles: a rate of rutting is far from linear in the temperature), the product of each
 pair of those properties (an interaction), and for a carrier with many distinct values on every wheel path (the
 initial profile at the points of a lap) each shape on one path alone. Near copies (|r| > 0.999) are dropped; the
 family-wise correction pays for the rest (a max-statistic: closely related shapes of one carrier cost little), and
@@ -78,8 +80,11 @@ def systematic_candidates(basic: pd.DataFrame, observable: str) -> pd.DataFrame:
     paths = [c for c in inds if c.startswith("wheel_path=")]
     distinct = lambda c: min((basic.loc[basic[p] == 1, c].nunique() for p in paths), default=0)
     path_shapes = {p: [c for c in carriers if distinct(c) >= PATH_SHAPE_MIN_VALUES] for p in paths}
+    scheme = NULL_SCHEMES.get(observable)
+    series = scheme is not None and scheme.time is not None and not scheme.demean
+    in_series = [c for c in kinds["covariates"] if series and basic[c].nunique(dropna=True) > 3]
     return build_candidates(table("properties"), table("terms"), table("covariates"), indicators, transforms=hints,
-                            indicator_interactions=with_terms, shapes=carriers, products=carriers,
+                            indicator_interactions=with_terms, shapes=carriers + in_series, products=carriers,
                             indicator_shapes={p: c for p, c in path_shapes.items() if c},
                             property_covariates=_in_time(basic, kinds["covariates"], observable))
 

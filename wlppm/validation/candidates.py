@@ -167,7 +167,8 @@ def build_candidates(properties=None, terms=None, covariates=None, indicators=No
     transforms : per-column hints, {column: ["log", "inverse", "sqrt", "square", "power:P"]}, applied to that
         column where it applies (log, inverse, square root and non-integer powers need a positive column; a
         hint that does not apply is noted, not an error). `default_transforms` apply to every property.
-    shapes : property columns that get the shape dictionary of `shape_columns` (hinges, steps, bends).
+    shapes : property or covariate columns that get the shape dictionary of `shape_columns` (hinges, steps,
+        bends).
     property_covariates : covariates (columns of `covariates`) that vary over the rows of one unit, e.g. the
         epoch's temperature or cycles in a station x epoch panel: each property times each of them less its
         mean (a property of the station x the season or the traffic), named ``property*covariate``.
@@ -218,9 +219,9 @@ def build_candidates(properties=None, terms=None, covariates=None, indicators=No
         if set(cols) - set(shapes):
             raise ValueError(f"indicator_shapes: {sorted(set(cols) - set(shapes))} of {name!r} are not in shapes")
     for c in shapes:
-        if c not in props.columns:
-            raise ValueError(f"shapes: {c!r} is not a column of properties")
-        for name, v in shape_columns(str(c), props[c]).items():
+        if c not in props.columns and c not in covs.columns:
+            raise ValueError(f"shapes: {c!r} is not a column of properties or covariates")
+        for name, v in shape_columns(str(c), (props if c in props.columns else covs)[c]).items():
             add(name, v, "shape", [str(c)])
             for g, cols in indicator_shapes.items():
                 if c in cols:

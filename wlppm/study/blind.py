@@ -525,8 +525,8 @@ def planted_effect(d, truth: dict, run=None) -> pd.Series:
 
 
 def oracle_trace(d, truth: dict, run=None, *, seed: int = 0, n_permutations: int = ORACLE_PERMUTATIONS) -> dict:
-    """What a trace told the truth would reach on blind folder `d` (a bound on the tracer, not a method): the
-    truth's observable traced under its documented null, like `residual_reports`, on
+    """What a trace told the truth would reach on blind folder `d` (a yardstick for the tracer, not a method: it
+    reads the truth): the truth's observable traced under its documented null, like `residual_reports`, on
 
     - **planted**: the planted effect itself as the only candidate, its carrier and its form known, so the
       only limit is the information in the rows (the effect is the observable on `d` less the observable on its
@@ -632,8 +632,9 @@ def oracle_table(trials: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame
     """Per kind of effect and over all, the hit rate judged over the observables (`SCORES`' success) beside the
     two bounds of `oracle_trace` (trials of `blind_trials` with ``oracle=True``): the rate at which a trace
     told the carrier (``carrier``), or the planted effect itself (``planted``), passes the correction over the
-    observables. What the method loses to the bound is its own; what the planted bound misses is not in the data
-    at this signal-to-noise ratio."""
+    observables. What the trace loses to the planted rate is the price of not knowing the form and the carrier;
+    what the planted rate misses is not in the rows at this signal-to-noise ratio (a rate, not a bound folder by
+    folder: a carrier's shapes can fit the noise along with the effect and pass where the exact effect does not)."""
     effect = trials[(trials.kind != "none") & ~trials.decoy.astype(bool)]
     rows = []
     for kind, sub in [*effect.groupby("kind"), ("all", effect)]:

@@ -150,6 +150,22 @@ def test_scores_follow_their_definitions():
 
 
 
+
+def test_a_named_cause_is_the_set_the_trace_cannot_separate():
+    """A candidate named with the carrier among its reported aliases (not separable in this data) is no wrong
+    cause; judged strictly, on the candidate alone, it is one. Aliases that do not carry the truth change
+    nothing."""
+    truth = {"observable": "rut_depth", "carrier": ["basecourse_modulus_MPa"], "decoy": False}
+    reports = {"rut_depth": _report([("1/basecourse_modulus_MPa", True, 0.002)]),
+               "rut_depth_panel": _report([("model_basecourse_compression_mm", True, 0.002)])}
+    reports["rut_depth_panel"]["trace"]["aliases"] = "basecourse_modulus_MPa, model_rut_subgrade_mm"
+    s = blind.score(reports, truth)
+    assert s["hit"] and not s["wrong_cause"] and s["success"]
+    assert s["wrong_cause_strict"] and not s["success_strict"]
+    reports["rut_depth_panel"]["trace"]["aliases"] = "model_rut_subgrade_mm"
+    s = blind.score(reports, truth)
+    assert s["wrong_cause"] and s["wrong_cause_strict"] and not s["success"]
+
 def test_scores_over_observables_judge_the_bonferroni_p_values():
     """Judged on the correction over the m observables traced, a p of the first-ranked carrier counts as
     min(1, m p): 0.004 over 2 observables is 0.008 (a hit), 0.006 is 0.012 (not one, and a no-effect folder with

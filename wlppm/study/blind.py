@@ -26,9 +26,11 @@ end. `blind_trial` runs `wlppm.study.residuals.residual_reports` (the public API
 - **hit**: a candidate carrying the effect (its name contains every term of the truth's carrier) is ranked first
   for the observable and selected with p < `LEVEL`;
 - **wrong cause**: some observable has a selected candidate at p < `LEVEL` that is not the effect: one that
-  carries none of the terms, or that carries them in an observable of another measured file (a named carrier
-  in a sibling view of the same file, such as the station x epoch panel of the rut depths, is the same effect
-  seen twice);
+  carries none of the terms, nor does any of its aliases (the candidates the trace reports as not separable
+  from it in this data: the named cause is that set, issue 10's rule for confounded candidates), or one named
+  in an observable of another measured file (a named carrier in a sibling view of the same file, such as the
+  station x epoch panel of the rut depths, is the same effect seen twice); **wrong cause, strict**: the same
+  without the aliases, the named candidate alone judged;
 - **decoy named** (decoy kinds): any candidate of any observable at p < `LEVEL`;
 - **clean** (``kind="none"``): no candidate of any observable at p < `LEVEL`.
 
@@ -67,7 +69,8 @@ LEVEL = 0.01
 THRESHOLDS = {"hit": (0.90, "at least"), "decoy_named": (0.05, "at most"), "clean": (0.95, "at least")}
 #: the score fields that `blind_trial` also gives judged on the correction over the observables traced
 #: (``<field>_over_observables``: Bonferroni, `wlppm.study.residuals.family_wise`), for `rate_table`
-SCORES = ("hit", "hit_or_alias", "wrong_cause", "decoy_named", "clean", "success")
+SCORES = ("hit", "hit_or_alias", "wrong_cause", "wrong_cause_strict", "decoy_named", "clean", "success",
+          "success_strict")
 #: synthesis parts of the no-effect folder of each tier (the parts the tier's observables need)
 TIERS = {"thickness": ("construction",), "suspension": ("construction", "vehicles"),
          "strains": ("construction", "vehicles", "response"), "damage": tuple(synthetic.PARTS)}
@@ -469,25 +472,27 @@ def _related(candidate: str, terms) -> bool:
 
 
 def named_causes(reports: dict, level: float = LEVEL, column: str = "p_value") -> pd.DataFrame:
-    """Every candidate selected with p < `level`, over every observable: observable, candidate, rank, p.
-    ``column``: the p-value judged, each observable's own (``p_value``) or the correction over the observables
-    traced (``p_value_all_observables``, `wlppm.study.residuals.family_wise`)."""
+    """Every candidate selected with p < `level`, over every observable: observable, candidate, rank, p and the
+    aliases the trace reports with it (comma-separated). ``column``: the p-value judged, each observable's own
+    (``p_value``) or the correction over the observables traced (``p_value_all_observables``,
+    `wlppm.study.residuals.family_wise`)."""
     rows = []
     for obs, rep in reports.items():
         if "skipped" in rep:
             continue
         t = rep["trace"]
         sel = t[t["selected"].astype(bool) & (t[column] < level)]
-        rows += [{"observable": obs, "candidate": c, "rank": int(r["rank"]), "p_value": float(r[column])}
-                 for c, r in sel.iterrows()]
-    return pd.DataFrame(rows, columns=["observable", "candidate", "rank", "p_value"])
+        rows += [{"observable": obs, "candidate": c, "rank": int(r["rank"]), "p_value": float(r[column]),
+                  "aliases": str(r["aliases"]) if "aliases" in t.columns else ""} for c, r in sel.iterrows()]
+    return pd.DataFrame(rows, columns=["observable", "candidate", "rank", "p_value", "aliases"])
 
 
 def score(reports: dict, truth: dict, level: float = LEVEL, column: str = "p_value") -> dict:
     """Score traced `reports` (`residual_reports`) against the `truth` of their blind folder (see the module
     docstring), judging the p-values of `column` (`named_causes`). Returns hit, hit_or_alias (the first-ranked
-    candidate or one of its aliases carries the effect), wrong_cause, decoy_named, clean, success (hit and no
-    wrong cause), and what was named."""
+    candidate or one of its aliases carries the effect), wrong_cause (and wrong_cause_strict, its aliases not
+    counted), decoy_named, clean, success (hit and no wrong cause; success_strict: no strict wrong cause), and
+    what was named."""
     named = named_causes(reports, level, column)
     terms = truth.get("carrier") or []
     obs = truth.get("observable")
@@ -500,11 +505,14 @@ def score(reports: dict, truth: dict, level: float = LEVEL, column: str = "p_val
     hit = first_named and carries(first, terms)
     alias_hit = first_named and (hit or any(carries(a.strip(), terms) for a in aliases.split(",")))
     same_file = lambda o: o == obs or (obs in OBSERVABLE_FILES and OBSERVABLE_FILES.get(o) == OBSERVABLE_FILES[obs])
-    wrong = [f"{o}: {c}" for o, c in zip(named.observable, named.candidate)
-             if not (same_file(o) and _related(c, terms))]
-    return {"hit": hit, "hit_or_alias": alias_hit, "wrong_cause": bool(wrong),
+    names = lambda c, a: [c] + [x.strip() for x in a.split(",") if x.strip()]
+    strict = [o for o, c in zip(named.observable, named.candidate) if not (same_file(o) and _related(c, terms))]
+    wrong = [o for o, c, a in zip(named.observable, named.candidate, named.aliases)
+             if not (same_file(o) and any(_related(x, terms) for x in names(c, a)))]
+    return {"hit": hit, "hit_or_alias": alias_hit, "wrong_cause": bool(wrong), "wrong_cause_strict": bool(strict),
             "decoy_named": bool(truth.get("decoy")) and len(named) > 0, "clean": len(named) == 0,
-            "success": hit and not wrong, "first_candidate": first, "first_p": first_p,
+            "success": hit and not wrong, "success_strict": hit and not strict, "first_candidate": first,
+            "first_p": first_p,
             "named": "; ".join(f"{o}: {c} (p = {p:.2g})" for o, c, p in
                                zip(named.observable, named.candidate, named.p_value))}
 
@@ -663,7 +671,9 @@ def rate_table(trials: pd.DataFrame, confidence: float = 0.95, by_kind: bool = F
     spec = [("hit", "carrier ranked first, p < 0.01, no wrong cause", effect, "success", "hit"),
             ("hit_first", "carrier ranked first, p < 0.01", effect, "hit", None),
             ("hit_or_alias", "carrier or an alias ranked first, p < 0.01", effect, "hit_or_alias", None),
+            ("hit_strict", "the same, a named candidate's aliases not counted", effect, "success_strict", None),
             ("wrong_cause", "a wrong cause named, p < 0.01", effect, "wrong_cause", None),
+            ("wrong_cause_strict", "a wrong cause, its aliases not counted", effect, "wrong_cause_strict", None),
             ("decoy_named", "hidden decoy: a cause named, p < 0.01", decoy, "decoy_named", "decoy_named"),
             ("clean", "no effect: nothing named in any observable", none, "clean", "clean")]
     if by_kind:

@@ -18,12 +18,15 @@ initial profile at the points of a lap) each shape on one path alone. Near copie
 family-wise correction pays for the rest (a max-statistic: closely related shapes of one carrier cost little), and
 the count goes into the report.
 
-Measured on blind folders (`benchmarks/blind_rates.py --seeds 20 --bases 4 --none-seeds 40`, 999 permutations,
-SNR 1): the carrier first at p < 0.01 without a wrong cause in 57/60 folders of the thickness and suspension kinds
-(each shape on one wheel path alone raised the path-specific effects of the initial profile from 16/20 to 19/20)
-and in 14/60 of the strain kinds, whose null judges a property of the station on the 16 stations that carry
-gauges, not on their 48 readings (`NULL_SCHEMES["strains"]`); no wrong cause (0/120), no hidden decoy named
-(0/60), 39/40 no-effect folders clean.
+Measured on blind folders (`benchmarks/blind_rates.py --seeds 20 --bases 4 --none-seeds 40 --oracle`, 999
+permutations, SNR 1, each kind's own tier), on each observable's own p-values: the carrier first at p < 0.01
+without a wrong cause in 58/60 folders of the thickness and suspension kinds and in 15/60 of the strain kinds,
+whose null judges a property of the station on the 16 stations that carry gauges, not on their 42-48 readings
+(`NULL_SCHEMES["strains"]`); no wrong cause (0/120), a hidden decoy named in 1/60, 39/40 no-effect folders clean.
+Over the observables (Bonferroni) the trace passes in 68/120, a trace told only the carrier in 87/120 and one
+told the planted effect itself (`wlppm.study.blind.oracle_trace`) in 99/120 (75-89 %); on the strain kinds 10/60,
+27/60 and 39/60: the other 21 strain effects are beyond what these rows show under this null at this
+signal-to-noise ratio.
 """
 
 from __future__ import annotations

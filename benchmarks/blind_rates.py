@@ -16,7 +16,7 @@ for each: about a minute each). ``--tier damage``: the quick kinds' effects too 
 The table is printed twice: judged on each observable's own p-values, and on the correction over the
 observables traced (Bonferroni, the trace's ``p_value_all_observables``). ``--oracle``: each effect folder is also
 traced by a trace told the truth (`blind.oracle_trace`: the planted effect as its only candidate, or only the
-candidates carrying the carrier), and the hits of the trace are printed per kind beside those two bounds.
+candidates carrying the carrier), and the hits of the trace are printed per kind beside those of the two told traces.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ def main() -> None:
     ap.add_argument("--permutations", type=int, default=999)
     ap.add_argument("--snr", type=float, default=1.0)
     ap.add_argument("--csv", default=None, help="write every trial to this CSV")
-    ap.add_argument("--oracle", action="store_true", help="also the bounds of a trace told the truth")
+    ap.add_argument("--oracle", action="store_true", help="also the hits of a trace told the truth")
     args = ap.parse_args()
 
     t0 = time.perf_counter()

@@ -485,5 +485,8 @@ def bounds_table(trials: pd.DataFrame):
     for key in ("method", "carrier", "planted"):
         t[key] = [f"{k}/{n} ({lo:.0%} to {hi:.0%})" for k, n, lo, hi in
                   zip(t[key], t.folders, t[f"{key}_low"], t[f"{key}_high"])]
-    return report.table(t, {"kind": "kind", "folders": "folders", "method": "the trace (95 % interval)",
-                            "carrier": "told the carrier", "planted": "told the planted effect"})
+    return report.table(t, {"kind": "kind", "folders": "folders", "method": "the trace", "carrier": "told the carrier",
+                            "planted": "told the planted effect"},
+                        caption="Folders whose planted carrier is named first at p < 0.01, each p multiplied by the "
+                                "number of the folder's observables (Bonferroni): hits/folders (95 % Clopper–Pearson "
+                                "interval); synthetic folders, a recovery check")

@@ -426,7 +426,7 @@ def rates_table(rates: pd.DataFrame):
     """`blind.rate_table` as a page table."""
     t = rates.assign(interval=[f"{lo:.0%} to {hi:.0%}" for lo, hi in zip(rates.low, rates.high)],
                      meets=[("yes" if m else "no") if m is not None else "–" for m in rates.meets])
-    return report.table(t, {"what": "rate", "folders": "folders", "count": "count", "value": "rate",
+    return report.table(t, {"what": "outcome", "folders": "folders", "count": "count", "value": "rate",
                             "interval": "95 % interval", "required": "issue 10 requires", "meets": "meets it"},
                         digits=2)
 

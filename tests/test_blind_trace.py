@@ -67,9 +67,9 @@ def test_the_planted_effect_has_the_stated_size_and_only_its_file_changes(tmp_pa
 def test_oracle_sees_the_planted_effect_itself(tmp_path):
     """`oracle_trace`'s planted effect is what the generator added (its standard deviation over the rows is the
     truth's effect_sd); its partial R² is the closed form with one mean per wheel path removed; a strong effect
-    reaches the Monte Carlo floor 1/(draws + 1); a decoy and a no-effect folder have no bound."""
+    reaches the Monte Carlo floor 1/(draws + 1); a decoy and a no-effect folder have no yardstick."""
     src = blind.base_folder(7, "thickness", tmp_path / "cache")
-    d0, run = blind.base_run(src)
+    run = blind.base_run(src)[1]
     folder, truth = blind.write_blind(tmp_path / "blind", "thickness_station", 3, src, snr=3.0, run=run)
     d = data.load(folder)
     planted = blind.planted_effect(d, truth, run)
@@ -88,7 +88,7 @@ def test_oracle_sees_the_planted_effect_itself(tmp_path):
         assert np.isnan(out["p_planted"]) and np.isnan(out["p_carrier"]) and out["n_carrier"] == 0
 
 
-def test_oracle_table_counts_the_bounds_per_kind():
+def test_oracle_table_counts_the_told_hits_per_kind():
     rows = [{"kind": "strain_station", "decoy": False, "success_over_observables": i < 1,
              "oracle_carrier_hit": i < 2, "oracle_planted_hit": i < 3} for i in range(4)]
     rows += [{"kind": "none", "decoy": False, "success_over_observables": False, "oracle_carrier_hit": False,
@@ -147,7 +147,6 @@ def test_scores_follow_their_definitions():
     none = {"strains": _report([("chainage_m", False, 0.3)])}
     assert blind.score(none, {"observable": None, "carrier": [], "decoy": False})["clean"]
     assert blind.score(part, {"observable": "strains", "carrier": [], "decoy": True})["decoy_named"]
-
 
 
 

@@ -6,7 +6,6 @@ reported over all of them within alpha. The reference is the binomial distributi
 positives at the nominal level, not any output of the code."""
 
 import numpy as np
-import pandas as pd
 import pytest
 from scipy import stats
 

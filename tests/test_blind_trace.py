@@ -98,6 +98,8 @@ def test_oracle_table_counts_the_told_hits_per_kind():
     t = blind.oracle_table(pd.DataFrame(rows)).set_index("kind")
     assert list(t.index) == ["strain_station", "all"]
     assert t.loc["all", ["folders", "method", "carrier", "planted"]].tolist() == [4, 1, 2, 3]
+    # folder 2 passes told the planted effect only, folder 1 told the carrier but not by the trace
+    assert t.loc["all", ["price_form", "price_carrier"]].tolist() == [1, 1]
     assert (t.loc["all", "planted_low"], t.loc["all", "planted_high"]) == blind.clopper_pearson(3, 4)
 
 

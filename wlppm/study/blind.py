@@ -522,13 +522,14 @@ def score(reports: dict, truth: dict, level: float = LEVEL, column: str = "p_val
 ORACLE_PERMUTATIONS = 19999
 
 
-def planted_effect(d, truth: dict, run=None) -> pd.Series:
-    """The effect planted in blind folder `d`, on the rows of its truth's observable: the observable on `d` less
-    the observable on its no-effect base (``truth["base"]``), both under the base's nominal run (or `run`)."""
+def planted_effect(d, truth: dict, run=None, measured: pd.Series | None = None) -> pd.Series:
+    """The effect planted in blind folder `d`, on the rows of its truth's observable: the observable on `d`
+    (`measured`, if already built) less the observable on its no-effect base (``truth["base"]``), both under the
+    base's nominal run (or `run`)."""
     d0, run0 = base_run(truth["base"])
     run = run0 if run is None else run
     build = observable_builder(truth["observable"])
-    measured = build(d, run)[0]
+    measured = build(d, run)[0] if measured is None else measured
     return (measured - build(d0, run)[0]).reindex(measured.index)
 
 
@@ -552,7 +553,7 @@ def oracle_trace(d, truth: dict, run=None, *, seed: int = 0, n_permutations: int
         return out
     run = base_run(truth["base"])[1] if run is None else run
     measured, predicted, basic = observable_builder(obs)(d, run)
-    planted = planted_effect(d, truth, run)
+    planted = planted_effect(d, truth, run, measured)
     residual = measured - predicted
     kw = dict(seed=int(seed), n_permutations=int(n_permutations), alpha=LEVEL, influence=False)
     t, _, _ = tracing_plan.trace_observable(residual, pd.DataFrame({"planted effect": planted}), obs,
@@ -642,16 +643,21 @@ def oracle_table(trials: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame
     told the carrier (``carrier``), or the planted effect itself (``planted``), passes the correction over the
     observables. What the trace loses to the planted rate is the price of not knowing the form and the carrier;
     what the planted rate misses is not in the rows at this signal-to-noise ratio (a rate, not a bound folder by
-    folder: a carrier's shapes can fit the noise along with the effect and pass where the exact effect does not)."""
+    folder: a carrier's shapes can fit the noise along with the effect and pass where the exact effect does not).
+    The prices counted folder by folder: ``price_form``, passed when told the planted effect but not when told
+    the carrier; ``price_carrier``, passed when told the carrier but not by the trace."""
     effect = trials[(trials.kind != "none") & ~trials.decoy.astype(bool)]
+    cols = {"method": "success_over_observables", "carrier": "oracle_carrier_hit", "planted": "oracle_planted_hit"}
     rows = []
     for kind, sub in [*effect.groupby("kind"), ("all", effect)]:
+        hits = {key: sub[col].astype(bool) for key, col in cols.items()}
         row = {"kind": kind, "folders": len(sub)}
-        for key, col in (("method", "success_over_observables"), ("carrier", "oracle_carrier_hit"),
-                         ("planted", "oracle_planted_hit")):
-            k = int(sub[col].sum())
+        for key, h in hits.items():
+            k = int(h.sum())
             lo, hi = clopper_pearson(k, len(sub), confidence)
             row.update({key: k, f"{key}_rate": k / len(sub), f"{key}_low": lo, f"{key}_high": hi})
+        row["price_form"] = int((hits["planted"] & ~hits["carrier"]).sum())
+        row["price_carrier"] = int((hits["carrier"] & ~hits["method"]).sum())
         rows.append(row)
     return pd.DataFrame(rows)
 

@@ -1,7 +1,7 @@
 """The built book as a reader sees it: every page loads in headless Chromium, shows its figures, renders its
 math (no raw TeX) and shows no error output; and the page rules of issue 13, measured in the DOM at a desktop
-window: no table, code block or figure wider than the text column, every figure numbered and captioned, no input
-cell visible unless tagged ``hide-input``.
+window: no table, code block or figure wider than the text column, every figure numbered and captioned, every
+table a cell shows captioned, no input cell visible unless tagged ``hide-input``.
 
 Builds the whole book (warnings are errors) into a temporary folder. In a full test run the notebooks are not
 executed a second time: the build reads the outputs nbval recorded into a temporary jupyter-cache
@@ -142,6 +142,14 @@ window.addEventListener("load", () => setTimeout(() => {
     if (!fig || !fig.querySelector("figcaption .caption-number"))
       uncaptioned.push(what(fig || img.parentElement) + " src=" + img.getAttribute("src").slice(0, 60));
   });
+  // a table that a cell shows says what it is: its own caption, or the numbered caption of the figure it is in
+  const untitled = [];
+  art.querySelectorAll("div.cell_output table, div.output table").forEach((t) => {
+    const own = t.querySelector(":scope > caption");
+    const fig = t.closest("figure");
+    if (!(own && own.textContent.trim()) && !(fig && fig.querySelector("figcaption .caption-number")))
+      untitled.push(what(t));
+  });
   const inputs = [];
   art.querySelectorAll("div.cell_input").forEach((el) => {
     const cell = el.closest("div.cell");
@@ -149,7 +157,7 @@ window.addEventListener("load", () => setTimeout(() => {
   });
   const out = document.createElement("pre");
   out.id = "wlppm-measure";
-  out.textContent = JSON.stringify({column, wide, uncaptioned, inputs});
+  out.textContent = JSON.stringify({column, wide, uncaptioned, untitled, inputs});
   document.body.appendChild(out);
 }, 500));
 """
@@ -157,7 +165,8 @@ window.addEventListener("load", () => setTimeout(() => {
 
 def measure(page: Path, profile: Path) -> dict:
     """The page rules' measurements of `page` in Chromium: the text column's width (px), the elements wider than
-    it, the images without a numbered caption, the visible input cells."""
+    it, the images without a numbered caption, the tables of cell outputs without a caption, the visible input
+    cells."""
     probe = page.with_name(page.stem + ".measure.html")
     probe.write_text(page.read_text().replace("</body>", f"<script>{MEASURE_JS}</script></body>"))
     run = subprocess.run([CHROMIUM, *FLAGS, WINDOW, f"--user-data-dir={profile}", "--dump-dom", probe.as_uri()],
@@ -180,6 +189,7 @@ def test_page_rules(html, page, tmp_path):
     assert m["column"] > 400, f"{page}: text column of {m['column']} px: the layout did not load"
     problems = [f"wider than the text column ({w['width']} > {w['column']} px): {w['element']}" for w in m["wide"]]
     problems += [f"figure without a numbered caption: {u}" for u in m["uncaptioned"]]
+    problems += [f"table without a caption: {u}" for u in m["untitled"]]
     problems += [f"visible input cell (tag it remove-input, or hide-input if the code teaches): {i}"
                  for i in m["inputs"]]
     assert not problems, f"{page}:\n" + "\n".join(problems)

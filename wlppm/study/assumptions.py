@@ -29,6 +29,9 @@ from wlppm.model import WholeLifeModel
 from wlppm.study.damage import DESIGN_LIFE_CYCLES, DIVINE_CONCENTRATION_RATIO, DIVINE_WEAR_RATIO
 
 STATUSES = ("assumption", "source", "secondary", "derived")
+#: each status in words, for the captions of the page's tables
+STATUS_WORDS = {"assumption": "assumed (no source read)", "source": "read in their source",
+                "secondary": "read in a secondary source", "derived": "derived from a read source"}
 
 
 @dataclass(frozen=True)
@@ -179,7 +182,8 @@ def view(status: str, assumptions=None):
     t = table(assumptions)
     t = t[t.status == status].copy()
     t["value"] = [value_text(v, u) for v, u in zip(t.value, t.unit)]
-    return page_table(t, {"constant": "constant", "value": "value", "used_in": "used in", "source": "source"})
+    return page_table(t, {"constant": "constant", "value": "value", "used_in": "used in", "source": "source"},
+                      caption=f"The constants {STATUS_WORDS[status]}: value, where the model uses it, and source")
 
 
 def fitted_in_the_damage_chapter(assumptions=None) -> list[str]:

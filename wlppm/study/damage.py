@@ -1197,12 +1197,32 @@ def _kcycles(x) -> str:
 
 
 # ------------------------------------------------------------------------------- tables of the page
+# The chapter runs on any folder, so a caption takes the status of the series it shows from the folder's
+# provenance (`data_status`) rather than naming it, and calls a table a recovery check only where the folder's
+# generator planted what the table recovers (`recovery_note`).
+def data_status(d, *files) -> str:
+    """The provenance status of the folder's `files` in words: one word if they share it, else file by file."""
+    labels = {f: d.label(f) for f in files if f in d.files}
+    if len(set(labels.values())) == 1:
+        return next(iter(labels.values()))
+    return ", ".join(f"{f} {status}" for f, status in labels.items())
+
+
+def recovery_note(d) -> str:
+    """A caption's tail for a table of the rut loop: a recovery check where the generator planted the basecourse
+    compression the loop adds, else nothing."""
+    return "; a recovery check of the planted basecourse compression" if "basecourse_compression" in \
+        synthetic_effects(d) else ""
+
+
 def stiffness_view(stiff):
     cols = {"temperature_C": "asphalt temperature (°C)", "chain_MPa": "bitumen→mix chain alone (MPa)",
             "anchored_fwd_MPa": "anchored, FWD loading time (MPa)"}
     cols |= {c: f"anchored, {c.removeprefix('anchored_').removesuffix('_MPa')} wheel (MPa)"
              for c in stiff.columns if c.startswith("anchored_") and c != "anchored_fwd_MPa"}
-    return report.table(stiff.reset_index(), cols)
+    return report.table(stiff.reset_index(), cols,
+                        caption="Asphalt stiffness (MPa) per temperature: the bitumen→mix chain alone and the curve "
+                                "anchored at the back-calculated modulus, at the FWD's and each path's loading time")
 
 
 def impulse_view(impulse: dict):
@@ -1213,7 +1233,9 @@ def impulse_view(impulse: dict):
         "wheel path": "wheel path", "mean, mid-depth": "mean impulse, mid-depth (MPa·m)",
         "mean, depth average": "mean impulse, depth average (MPa·m)",
         "tensile, mid-depth": "stations tensile, mid-depth (%)",
-        "tensile, depth average": "stations tensile, depth average (%)"})
+        "tensile, depth average": "stations tensile, depth average (%)"},
+        caption="Net deviator impulse of one static pass at the as-built moduli per wheel path, at mid-depth "
+                "and averaged over the depth; model output")
 
 
 def verdict_view(verdict):
@@ -1225,16 +1247,20 @@ def verdict_view(verdict):
                             "strain_median_microstrain": "median strain (µε)",
                             "life_first_point": "first point fails (thousand cycles)",
                             "life_p10": "10 % failed (thousand cycles)", "life_median": "median life (thousand cycles)",
-                            "extrapolated_share": "lives extrapolated (%)"})
+                            "extrapolated_share": "lives extrapolated (%)"},
+                        caption="Fatigue lives of the damage points per response model and fatigue law and per wheel "
+                                "path, with the median asphalt strain at the first epoch; model output")
 
 
-def gauge_view(fatigue):
+def gauge_view(d, fatigue):
     f = fatigue.reset_index(names="wheel_path")
     f["gauges"] = [MISSING if pd.isna(n) else str(int(n)) for n in f.gauges]
     return report.table(f, {
         "wheel_path": "wheel path", "gauges": "gauges", "model_strain_at_gauges_microstrain": "model strain (µε)",
         "measured_strain_microstrain": "gauge strain (µε)", "Nf_at_gauges_model": "Shell life, model strain (cycles)",
-        "Nf_at_gauges_measured_strain": "Shell life, gauge strain (cycles)"})
+        "Nf_at_gauges_measured_strain": "Shell life, gauge strain (cycles)"},
+        caption=f"Asphalt strain at the strain-gauge stations at the first epoch, from the model and from the gauge "
+                f"records ({data_status(d, 'strains.csv')}), and the Shell life of each")
 
 
 def roughening_view(rough):
@@ -1245,7 +1271,9 @@ def roughening_view(rough):
                             "dynamic_rut_sd_mm": "dynamic rut, SD (mm)",
                             "wavelength": "largest harmonic (m)", "dynamic_hop_share": "variance at wheel hop (%)",
                             "corr_force_profile": "r, force and short waves",
-                            "iri_initial_less_dynamic_rut_m_km": "IRI, initial less dynamic rut (m/km)"})
+                            "iri_initial_less_dynamic_rut_m_km": "IRI, initial less dynamic rut (m/km)"},
+                        caption="The dynamic part of the final rut (the SLAVE's rut less the static load's) per "
+                                "wheel path and vehicle, and what it does to the IRI; model output")
 
 
 def wear_views(wear):
@@ -1253,10 +1281,14 @@ def wear_views(wear):
     w = wear.reset_index()
     keys = {"wheel_path": "wheel path", "vehicle": "vehicle"}
     loads = report.table(w, keys | {"dlc": "DLC", "force4_mean": "mean (F/F_static)⁴",
-                                    "force4_p95": "95th percentile (F/F_static)⁴"})
+                                    "force4_p95": "95th percentile (F/F_static)⁴"},
+                         caption="Dynamic loads of the first lap, each vehicle on each path's structure and speed; "
+                                 "model output")
     damage = report.table(w, keys | {"mean_rut_mm": "mean rut (mm)", "rut_sd_mm": "rut SD along the path (mm)",
                                      "fatigue_mean": "mean Miner sum", "fatigue_p90": "90th percentile Miner sum",
-                                     "iri_growth_m_km": "IRI growth (m/km)"})
+                                     "iri_growth_m_km": "IRI growth (m/km)"},
+                          caption="Wear at the last epoch, each vehicle on each path's structure and speed; "
+                                  "model output")
     return loads, damage
 
 
@@ -1283,7 +1315,9 @@ def ratios_view(ratios):
     df = pd.DataFrame(rows)
     paths = [c for c in df.columns if c not in ("measure", "divine")]
     return report.table(df, {"measure": "ratio"} | {wp: f"model, {wp} path" for wp in paths}
-                        | {"divine": "DIVINE, measured (OECD 1998)"})
+                        | {"divine": "DIVINE, measured (OECD 1998)"},
+                        caption="Ratios of each wear and load measure between the vehicles on each path (model), "
+                                "beside DIVINE's published findings")
 
 
 def mechanism_view(mechanism):
@@ -1295,37 +1329,49 @@ def mechanism_view(mechanism):
     t = t.loc[[c for c in names if c in t.index and (t.loc[c].drop("steel/air", errors="ignore") != 0).any()]]
     t = t.rename(index=names)
     cols = {c: (f"{c} ({mechanism.loc[c, 'suspension']})" if c != "steel/air" else "steel/air") for c in t.columns}
-    return report.table(t.astype(float), {"quantity": "quantity"} | cols, index="quantity")
+    return report.table(t.astype(float), {"quantity": "quantity"} | cols, index="quantity",
+                        caption="Loading, asphalt modulus and final deformation of each layer on each path under "
+                                "its own SLAVE, with the steel/air ratio; model output")
 
 
 def feedback_view(feedback):
     return report.table(feedback.reset_index(), {
         "wheel_path": "wheel path", "suspension": "suspension", "dlc_first": "DLC, first epoch",
         "dlc_last": "DLC, last epoch", "iri_first_m_km": "IRI, first (m/km)", "iri_last_m_km": "IRI, last (m/km)",
-        "force_rut_correlation": "r, force and final rut"})
+        "force_rut_correlation": "r, force and final rut"},
+        caption="DLC and IRI of each path at the first and the last epoch, and the correlation of a station's "
+                "initial dynamic force with its final rut; model output")
 
 
-def mismatch_view(mismatch, name="Collop-Cebon"):
+def mismatch_view(d, mismatch, name="Collop-Cebon"):
+    status = data_status(d, "rutting.csv", "profiles.csv", "cracking.csv")
     return report.table(mismatch, {"observable": "observable", "wheel_path": "wheel path", name: "model",
-                                   "data": "data", "error_model_minus_data": "model − data"})
+                                   "data": "data", "error_model_minus_data": "model − data"},
+                        caption=f"The {name} model as published against the folder's data ({status}) at the last "
+                                "epoch, per observable and wheel path")
 
 
 ERROR_COLUMNS = {"rmse": "RMSE (mm)", "bias": "bias, model − data (mm)", "mae": "mean absolute error (mm)",
                  "correlation": "correlation", "n": "rut depths"}
 
 
-def errors_view(errors):
+def errors_view(d, errors):
     """An error table (`wlppm.validation.error_table`, optionally under an ``epochs`` level) in words."""
     e = errors.reset_index()
     e["n"] = e.n.astype(int).astype(str)
     keys = {"epochs": "epochs"} if "epochs" in e else {}
-    return report.table(e, keys | {"prediction": "run"} | ERROR_COLUMNS)
+    over = "on the fitting and the test epochs" if keys else "over the epochs"
+    return report.table(e, keys | {"prediction": "run"} | ERROR_COLUMNS,
+                        caption=f"Rut error of each run against the folder's rut depths "
+                                f"({data_status(d, 'rutting.csv')}), {over}{recovery_note(d)}")
 
 
-def by_path_view(by_path):
+def by_path_view(d, by_path):
     return report.table(by_path.reset_index(), {
         "wheel_path": "wheel path", "run": "run", "rmse": "RMSE (mm)", "bias_model_minus_data": "bias (mm)",
-        "final_rut_model_mm": "final mean rut, model (mm)", "final_rut_data_mm": "final mean rut, data (mm)"})
+        "final_rut_model_mm": "final mean rut, model (mm)", "final_rut_data_mm": "final mean rut, data (mm)"},
+        caption=f"Rut error on the test epochs and final mean rut per wheel path and run, against the folder's rut "
+                f"depths ({data_status(d, 'rutting.csv')})")
 
 
 UNIT_SUFFIXES = {"_mm": " (mm)", "_MPa": " (MPa)", "_microstrain": " (µε)", "_kN": " (kN)", "_m": " (m)"}
@@ -1339,20 +1385,33 @@ def candidate_name(name: str) -> str:
     return name.replace("_", " ")
 
 
-def trace_view(traced, n=8):
+def trace_view(d, traced, n=8):
     t = traced.head(n).reset_index(names="candidate")
     t["candidate"] = t.candidate.map(candidate_name)
     t["rank"] = t["rank"].astype(int).astype(str)
     t["share"] *= 100
     return report.table(t, {"rank": "rank", "candidate": "candidate", "share": "share of residual variance (%)",
-                            "coefficient": "coefficient", "p_value": "p-value", "significant": "significant"})
+                            "coefficient": "coefficient", "p_value": "p-value", "significant": "significant"},
+                        caption="The first-ranked candidates for the final rut residual (data − model, "
+                                f"{data_status(d, 'rutting.csv')} rut depths), with permutation p-values"
+                                f"{recovery_note(d)}")
 
 
-def fit_view(fit: dict):
+def fit_view(d, fit: dict):
     rows = [{"model": {"collop_cebon": REFITTED, "granular": GRANULAR}.get(k, k), **v} for k, v in fit.items()]
     return report.table(pd.DataFrame(rows), {
         "model": "model", "asphalt_factor": "asphalt-flow factor", "subgrade_factor": "subgrade factor",
-        "beta_s1": "basecourse level β_s1", "rho_factor": "ρ factor", "rmse_train_mm": "RMSE, fitting epochs (mm)"})
+        "beta_s1": "basecourse level β_s1", "rho_factor": "ρ factor", "rmse_train_mm": "RMSE, fitting epochs (mm)"},
+        caption=f"Constants of each refitted model, fitted on the {data_status(d, 'rutting.csv')} rut depths of the "
+                "first half of the test")
+
+
+def loop_views(d, loop: RutLoop) -> tuple:
+    """The rut loop's tables: the fitted constants, the errors on the fitting and the test epochs, the errors per
+    wheel path, and the record before and after."""
+    closure = report.before_after(loop.closure).set_caption(
+        f"The rut error before and after the basecourse law is added, on the test epochs{recovery_note(d)}")
+    return fit_view(d, loop.fit), errors_view(d, loop.errors), by_path_view(d, loop.errors_by_path), closure
 
 
 def interval_text(lo, hi) -> str:
@@ -1371,14 +1430,19 @@ def calibration_view(cal):
     c["covers"] = [MISSING if v is None else ("yes" if v else "no") for v in c.covered]
     return report.table(c, {"constant": "constant", "default": "hand-set default",
                             "fitted": "fitted", "interval": "90 % interval", "planted": "planted by the generator",
-                            "covers": "interval covers the planted value"})
+                            "covers": "interval covers the planted value"},
+                        caption="Rut-law constants fitted on the rut depths, with 90 % bootstrap intervals over the "
+                                "stations" + (", against the values the generator planted: a recovery check"
+                                              if np.isfinite(c.planted.astype(float)).any() else ""))
 
 
-def top_down_view(top):
+def top_down_view(d, top):
     return report.table(top.reset_index(), {
         "wheel_path": "wheel path", "observed_top_down_m": "top-down cracks, data (m)",
         "observed_bottom_up_m": "bottom-up cracks, data (m)", "predicted_top_down_m": "top-down, criterion (m)",
-        "rank_correlation": "rank correlation over the stations"})
+        "rank_correlation": "rank correlation over the stations"},
+        caption=f"Cracked length per wheel path at the last survey ({data_status(d, 'cracking.csv')}) against the "
+                "uncalibrated surface-strain criterion")
 
 
 

@@ -632,7 +632,10 @@ def errors_table(result: InserviceResult, observable: str, stat: str = "rmse"):
     unit = UNITS[observable]
     cols = {"model": "model"}
     cols.update({h: f"{band_words(h)} ({unit})" for h in wide.columns if h != "model"})
-    return report.table(wide, cols, digits=3)
+    what = {"rmse": "RMSE", "bias": "Bias (forecast − measured)"}.get(stat, stat)
+    return report.table(wide, cols, digits=3,
+                        caption=f"{what} of the {NAMES[observable]} forecasts ({unit}) per model and years since the "
+                                "first visit, held-out LTPP sections (measured); the last row counts the pairs")
 
 
 def errors_figure(result: InserviceResult, models=None):
@@ -692,7 +695,8 @@ def coverage_table(result: InserviceResult):
             for c in [result.coverage(o, m)] if c]
     return report.table(pd.DataFrame(rows), {"observable": "observable", "model": "model",
                                              "raw": "raw interval (% inside)", "calibrated": "calibrated (% inside)"},
-                        digits=3)
+                        digits=3, caption="Share of the measured values of held-out LTPP sections inside the "
+                                          "whole-life forecasts' raw and calibrated 90 % intervals")
 
 
 def trace_table(result: InserviceResult, observable: str):
@@ -702,7 +706,9 @@ def trace_table(result: InserviceResult, observable: str):
     t["candidate"] = t.candidate.str.replace("_", " ")
     return report.table(t, {"candidate": "candidate", "selected": "selected", "share": "share of variance",
                             "coefficient": f"coefficient ({UNITS[observable]} per unit)",
-                            "p_value": "p (family-wise)"}, digits=3)
+                            "p_value": "p (family-wise)"}, digits=3,
+                        caption=f"The {NAMES[observable]} residual of the whole-life forecast (measured − model) "
+                                "traced against each covariate on all LTPP sections, the null permuted within sections")
 
 
 MEPDG_INPUTS = (
@@ -722,7 +728,9 @@ MEPDG_INPUTS = (
 
 def mepdg_inputs_table():
     """Each input of the MEPDG IRI model, what the LTPP extract has, and how the chapter handles it."""
-    return report.table(pd.DataFrame(MEPDG_INPUTS, columns=["input", "in the data", "handled"]))
+    return report.table(pd.DataFrame(MEPDG_INPUTS, columns=["input", "in the data", "handled"]),
+                        caption="Each input of the MEPDG IRI model, what the LTPP extract holds of it, and how the "
+                                "chapter supplies it")
 
 
 def worst_errors(result: InserviceResult, model: str = "wlppm", share: float = 0.05) -> dict:

@@ -177,6 +177,10 @@ class Tables:
 
 #: the glance columns split in two tables that each fit the text column (a reader follows a row by its label)
 GLANCE_SPLIT = (GLANCE_COLUMNS[:5], (GLANCE_COLUMNS[0], *GLANCE_COLUMNS[5:]))
+#: the captions of the two tables of `GLANCE_SPLIT`
+GLANCE_CAPTIONS = ("Results at a glance: each quantity, the seed paper's value, the book's value and the verdict",
+                   "Results at a glance: the series behind each result and, for a result the generator planted, "
+                   "the recovered value against the truth")
 
 
 def glance(rows: list[dict]) -> Tables:
@@ -191,4 +195,5 @@ def glance(rows: list[dict]) -> Tables:
         raise KeyError(f"glance: unknown columns {bad}; expected {GLANCE_COLUMNS}")
     df = pd.DataFrame([{c: r.get(c, MISSING) for c in GLANCE_COLUMNS} for r in rows], columns=list(GLANCE_COLUMNS))
     df = df.fillna(MISSING)
-    return Tables(*(table(df, {c: c for c in cols}) for cols in GLANCE_SPLIT))
+    return Tables(*(table(df, {c: c for c in cols}, caption=caption)
+                    for cols, caption in zip(GLANCE_SPLIT, GLANCE_CAPTIONS)))

@@ -297,7 +297,9 @@ def methods_table(bc: dict):
     c = compare_methods(bc["Odemark"], bc["layered"]).reset_index()
     return report.table(c, {"layer": "layer", "mean_a_MPa": "Odemark, mean (MPa)", "mean_b_MPa": "layered, mean (MPa)",
                             "mean_difference_pct": "layered − Odemark, mean (%)",
-                            "rms_difference_pct": "difference, rms (%)", "correlation": "correlation"}, digits=3)
+                            "rms_difference_pct": "difference, rms (%)", "correlation": "correlation"}, digits=3,
+                        caption="Layer moduli back-calculated from every fwd.csv bowl, Odemark against layered, "
+                                "compared per layer")
 
 
 def moduli_figure(d, moduli: dict):
@@ -400,15 +402,19 @@ def _in_words(err: pd.DataFrame) -> pd.DataFrame:
                     prediction=e["prediction"].map(PREDICTION_WORDS).fillna(e["prediction"]))
 
 
-def error_tables(err: pd.DataFrame):
-    """`error_by_gauge` as two page tables of few columns: (means, errors)."""
+def error_tables(err: pd.DataFrame, readings: str = "readings"):
+    """`error_by_gauge` as two page tables of few columns: (means, errors). `readings`: the gauge readings in
+    words for the captions, with their provenance (e.g. "readings (reconstructed)")."""
     e = _in_words(err)
     means = report.table(e, {"gauge": "gauge", "prediction": "prediction", "n": "gauges used",
                              "measured_mean": "mean reading (microstrain)",
-                             "predicted_mean": "mean predicted (microstrain)"}, digits=3)
+                             "predicted_mean": "mean predicted (microstrain)"}, digits=3,
+                         caption=f"Mean gauge {readings} and predicted strains per gauge type and prediction, "
+                                 "failed gauges skipped")
     errors = report.table(e, {"gauge": "gauge", "prediction": "prediction", "bias": "bias (microstrain)",
                               "rmse": "RMSE (microstrain)", "relative_rmse_pct": "RMSE / rms reading (%)",
-                              "ratio_measured_predicted": "reading / predicted, mean"}, digits=3)
+                              "ratio_measured_predicted": "reading / predicted, mean"}, digits=3,
+                          caption=f"Error of each prediction against the gauge {readings}, per gauge type")
     return means, errors
 
 
@@ -450,7 +456,9 @@ def loop_table(err: pd.DataFrame, before: str = "layered_elastic_dynamic", after
     return report.table(t, {"gauge": "gauge", "rmse_before": "RMSE, linear (microstrain)",
                             "rmse_after": "RMSE, stress dependent (microstrain)",
                             "rel_before": "relative, linear (%)", "rel_after": "relative, stress dependent (%)",
-                            "factor": "RMSE linear / stress dependent"}, digits=3)
+                            "factor": "RMSE linear / stress dependent"}, digits=3,
+                        caption="Strain error per gauge type of the linear and the stress-dependent model, "
+                                "both with the dynamic wheel force")
 
 
 def generator_noise(d) -> dict | None:
@@ -491,7 +499,9 @@ def noise_floor_table(check: pd.DataFrame):
                      range=[f"{report.number(a)}–{report.number(b)}" for a, b in zip(check["lo"], check["hi"])])
     return report.table(t, {"gauge": "gauge", "floor": "planted noise alone, median (microstrain)",
                             "range": "noise alone, 95 % range", "rmse": "stress dependent (microstrain)",
-                            "covers": "inside the range", "rmse_linear": "linear (microstrain)"}, digits=3)
+                            "covers": "inside the range", "rmse_linear": "linear (microstrain)"}, digits=3,
+                        caption="Recovery check: RMSE the planted gauge errors alone would leave, against each "
+                                "model's RMSE, per gauge type")
 
 
 # ------------------------------------------------------------------------------------------------- measured bowl
@@ -529,7 +539,9 @@ def alva_forward_table(fwd: pd.DataFrame):
     for name, short in zip(alva_bowl.ALVA_SETS, ("ALVA bonded set", "ALVA frictionless set")):
         cols[f"{name}: model_um"] = f"{short}, model (µm)"
         cols[f"{name}: misfit_pct"] = f"{short}, misfit (%)"
-    return report.table(fwd.reset_index(), cols, digits=3)
+    return report.table(fwd.reset_index(), cols, digits=3,
+                        caption="Measured DTU 2019 bowl per geophone against the package's bonded layered model "
+                                "with each of ALVA's moduli sets")
 
 
 def alva_backcalc_table(bc: pd.DataFrame):
@@ -539,7 +551,9 @@ def alva_backcalc_table(bc: pd.DataFrame):
     t["fit"] = t["fit"].str.replace(" in wlppm's bonded model", ", in wlppm's bonded model", regex=False)
     return report.table(t, {"fit": "fit", "E_asphalt_MPa": "asphalt (MPa)", "E_base_MPa": "base (MPa)",
                             "E_subgrade_MPa": "subgrade (MPa)", "misfit_rms_pct": "misfit, rms (%)",
-                            "E_subgrade_se_pct": "subgrade standard error (%)"}, digits=3)
+                            "E_subgrade_se_pct": "subgrade standard error (%)"}, digits=3,
+                        caption="Moduli and misfit for the measured DTU 2019 bowl: the package's back-calculations "
+                                "and ALVA's published sets")
 
 
 def alva_figure(res: dict):

@@ -503,12 +503,12 @@ def score(reports: dict, truth: dict, level: float = LEVEL, column: str = "p_val
         aliases = str(t["aliases"].iloc[0]) if "aliases" in t.columns else ""
     first_named = first is not None and bool(((named.observable == obs) & (named.candidate == first)).any())
     hit = first_named and carries(first, terms)
-    alias_hit = first_named and (hit or any(carries(a.strip(), terms) for a in aliases.split(",")))
+    split = lambda a: [x.strip() for x in a.split(",") if x.strip()]
+    alias_hit = first_named and (hit or any(carries(a, terms) for a in split(aliases)))
     same_file = lambda o: o == obs or (obs in OBSERVABLE_FILES and OBSERVABLE_FILES.get(o) == OBSERVABLE_FILES[obs])
-    names = lambda c, a: [c] + [x.strip() for x in a.split(",") if x.strip()]
-    strict = [o for o, c in zip(named.observable, named.candidate) if not (same_file(o) and _related(c, terms))]
-    wrong = [o for o, c, a in zip(named.observable, named.candidate, named.aliases)
-             if not (same_file(o) and any(_related(x, terms) for x in names(c, a)))]
+    explained = lambda o, names: same_file(o) and any(_related(x, terms) for x in names)
+    strict = [o for o, c in zip(named.observable, named.candidate) if not explained(o, [c])]
+    wrong = [o for o, c, a in zip(named.observable, named.candidate, named.aliases) if not explained(o, [c, *split(a)])]
     return {"hit": hit, "hit_or_alias": alias_hit, "wrong_cause": bool(wrong), "wrong_cause_strict": bool(strict),
             "decoy_named": bool(truth.get("decoy")) and len(named) > 0, "clean": len(named) == 0,
             "success": hit and not wrong, "success_strict": hit and not strict, "first_candidate": first,

@@ -1208,11 +1208,15 @@ def data_status(d, *files) -> str:
     return ", ".join(f"{f} {status}" for f, status in labels.items())
 
 
+def basecourse_planted(d) -> bool:
+    """Whether the generator planted the basecourse compression that the rut loop adds (then finding and adding
+    it is a recovery check)."""
+    return "basecourse_compression" in synthetic_effects(d)
+
+
 def recovery_note(d) -> str:
-    """A caption's tail for a table of the rut loop: a recovery check where the generator planted the basecourse
-    compression the loop adds, else nothing."""
-    return "; a recovery check of the planted basecourse compression" if "basecourse_compression" in \
-        synthetic_effects(d) else ""
+    """A caption's tail for a table of the rut loop: a recovery check where `basecourse_planted`, else nothing."""
+    return "; a recovery check of the planted basecourse compression" if basecourse_planted(d) else ""
 
 
 def stiffness_view(stiff):
@@ -1791,7 +1795,7 @@ def prose_mismatch(d, runs) -> str:
 
 
 def prose_trace(d, traced) -> str:
-    base = "basecourse_compression" in synthetic_effects(d)
+    base = basecourse_planted(d)
     text = (f"The first-ranked explanation is **{candidate_name(traced.index[0])}**, with "
             f"{_n(100 * traced.share.iloc[0], 2)} % of the residual variance (p = {_n(traced.p_value.iloc[0], 2)}).")
     if base:
@@ -1803,7 +1807,7 @@ def prose_trace(d, traced) -> str:
 
 def prose_loop(d, loop) -> str:
     c, bp = loop.closure, loop.errors_by_path
-    base = "basecourse_compression" in synthetic_effects(d)
+    base = basecourse_planted(d)
     each = lambda run, col: _each(d, lambda wp: _n(bp.loc[(wp, run), col], 2))  # noqa: E731
     text = (f"Fitted on the epochs up to {_n(loop.train_max_cycles / 1e6)} million cycles, the model with the "
             f"basecourse sub-model predicts the later epochs with an RMSE of {_n(c.after)} mm, against {_n(c.before)} "

@@ -85,7 +85,7 @@ def systematic_candidates(basic: pd.DataFrame, observable: str) -> pd.DataFrame:
     path_shapes = {p: [c for c in carriers if distinct(c) >= PATH_SHAPE_MIN_VALUES] for p in paths}
     scheme = NULL_SCHEMES.get(observable)
     series = scheme is not None and scheme.time is not None and not scheme.demean
-    in_series = [c for c in kinds["covariates"] if series and basic[c].nunique(dropna=True) > 3]
+    in_series = list(kinds["covariates"]) if series else []  # `shape_columns` skips one with under four values
     return build_candidates(table("properties"), table("terms"), table("covariates"), indicators, transforms=hints,
                             indicator_interactions=with_terms, shapes=carriers + in_series, products=carriers,
                             indicator_shapes={p: c for p, c in path_shapes.items() if c},

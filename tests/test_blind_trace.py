@@ -151,7 +151,6 @@ def test_scores_follow_their_definitions():
     assert blind.score(part, {"observable": "strains", "carrier": [], "decoy": True})["decoy_named"]
 
 
-
 def test_a_named_cause_is_the_set_the_trace_cannot_separate():
     """A candidate named with the carrier among its reported aliases (not separable in this data) is no wrong
     cause; judged strictly, on the candidate alone, it is one. Aliases that do not carry the truth change
@@ -166,6 +165,7 @@ def test_a_named_cause_is_the_set_the_trace_cannot_separate():
     reports["rut_depth_panel"]["trace"]["aliases"] = "model_rut_subgrade_mm"
     s = blind.score(reports, truth)
     assert s["wrong_cause"] and s["wrong_cause_strict"] and not s["success"]
+
 
 def test_scores_over_observables_judge_the_bonferroni_p_values():
     """Judged on the correction over the m observables traced, a p of the first-ranked carrier counts as

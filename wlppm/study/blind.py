@@ -518,7 +518,7 @@ def score(reports: dict, truth: dict, level: float = LEVEL, column: str = "p_val
 
 
 #: Monte Carlo draws of `oracle_trace`: one draw, 1/20 000, is a twentieth of 0.01 / 8 (a full folder's
-#: eight observables), so the bound is resolved where the correction over the observables judges it
+#: eight observables), so the yardstick is resolved where the correction over the observables judges it
 ORACLE_PERMUTATIONS = 19999
 
 
@@ -580,7 +580,7 @@ def blind_trial(seed: int, kind: str, *, base_seed: int | None = None, snr: floa
     ``none_tier``: the tier (`TIERS`) of a ``"none"`` trial's folder (the observables it counts over);
     ``tier``: the tier of an effect folder (default the kind's own, the fewest files it needs; ``"damage"``: a
     full folder, every observable traced, as ``synthesize --effect none`` writes it).
-    ``oracle``: also the bounds of `oracle_trace`, as ``oracle_<field>``, and whether each would pass the
+    ``oracle``: also the yardsticks of `oracle_trace`, as ``oracle_<field>``, and whether each would pass the
     correction over the observables (``oracle_planted_hit``, ``oracle_carrier_hit``: m p < `LEVEL`).
     Returns the truth's kind, observable, carrier and form, the `score` fields judged on each observable's own
     p-values, and the same fields suffixed ``_over_observables`` judged on the correction over the observables
@@ -604,10 +604,10 @@ def blind_trial(seed: int, kind: str, *, base_seed: int | None = None, snr: floa
     over = score(reports, truth, column="p_value_all_observables")
     out.update({f"{k}_over_observables": over[k] for k in SCORES})
     if oracle:
-        bound = oracle_trace(d, truth, run, seed=int(seed))
-        out.update({f"oracle_{k}": v for k, v in bound.items()})
+        told = oracle_trace(d, truth, run, seed=int(seed))
+        out.update({f"oracle_{k}": v for k, v in told.items()})
         for k in ("planted", "carrier"):
-            out[f"oracle_{k}_hit"] = bool(out["n_observables"] * bound[f"p_{k}"] < LEVEL)
+            out[f"oracle_{k}_hit"] = bool(out["n_observables"] * told[f"p_{k}"] < LEVEL)
     if workdir is None:
         shutil.rmtree(work, ignore_errors=True)
     return out
@@ -639,7 +639,7 @@ def blind_trials(seeds, kinds=QUICK_KINDS, *, none_seeds=None, bases=None, **kwa
 
 def oracle_table(trials: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame:
     """Per kind of effect and over all, the hit rate judged over the observables (`SCORES`' success) beside the
-    two bounds of `oracle_trace` (trials of `blind_trials` with ``oracle=True``): the rate at which a trace
+    two yardsticks of `oracle_trace` (trials of `blind_trials` with ``oracle=True``): the rate at which a trace
     told the carrier (``carrier``), or the planted effect itself (``planted``), passes the correction over the
     observables. What the trace loses to the planted rate is the price of not knowing the form and the carrier;
     what the planted rate misses is not in the rows at this signal-to-noise ratio (a rate, not a bound folder by

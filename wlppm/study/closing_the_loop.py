@@ -477,7 +477,7 @@ def book_trials(n_seeds: int, n_none: int, mystery_seed: int) -> tuple[pd.DataFr
                         cache.cache_dir("closing_the_loop"))
 
 
-def bounds_table(trials: pd.DataFrame):
+def yardstick_table(trials: pd.DataFrame):
     """`blind.oracle_table` as a page table: per kind, the method's hits beside those of a trace told the carrier
     or the planted effect, judged over the observables."""
     t = blind.oracle_table(trials)

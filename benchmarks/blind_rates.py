@@ -5,7 +5,7 @@ Clopper-Pearson intervals against the issue's thresholds, the rates per kind, an
 
     PYTHONPATH=. python benchmarks/blind_rates.py [--seeds 40] [--bases 8] [--none-seeds 40]
                                                   [--damage-seeds 0] [--permutations 999] [--csv out.csv]
-                                                  [--oracle]
+                                                  [--oracle] [--snr 1] [--kinds a,b]
 
 ``--bases B``: the effect and decoy folders of seed s are made from the no-effect folder of seed s mod B (each
 no-effect folder with strain gauges costs a back-calculation); 0 = every seed its own. The no-effect trials
@@ -41,6 +41,9 @@ def main() -> None:
     ap.add_argument("--damage-seeds", type=int, default=0)
     ap.add_argument("--permutations", type=int, default=999)
     ap.add_argument("--snr", type=float, default=1.0)
+    ap.add_argument("--kinds", default=",".join(blind.QUICK_KINDS),
+                    help="comma-separated quick kinds (default all; at SNR 3 a thickness effect can take a layer "
+                         "below the contract's 20 mm, and the folder is refused on loading)")
     ap.add_argument("--csv", default=None, help="write every trial to this CSV")
     ap.add_argument("--oracle", action="store_true", help="also the hits of a trace told the truth")
     args = ap.parse_args()
@@ -48,7 +51,11 @@ def main() -> None:
     t0 = time.perf_counter()
     kw = dict(n_permutations=args.permutations, snr=args.snr, oracle=args.oracle)
     none_tier = args.none_tier or args.tier or "strains"
-    trials = [blind.blind_trials(range(args.seeds), blind.QUICK_KINDS, none_seeds=[], bases=args.bases or None,
+    kinds = tuple(args.kinds.split(","))
+    unknown = sorted(set(kinds) - set(blind.QUICK_KINDS))
+    if unknown:
+        ap.error(f"--kinds: {', '.join(unknown)} not among the quick kinds {', '.join(blind.QUICK_KINDS)}")
+    trials = [blind.blind_trials(range(args.seeds), kinds, none_seeds=[], bases=args.bases or None,
                                  tier=args.tier, **kw),
               blind.blind_trials([], none_seeds=range(1000, 1000 + args.none_seeds), none_tier=none_tier, **kw)]
     if args.damage_seeds:
@@ -62,7 +69,7 @@ def main() -> None:
         t.to_csv(args.csv, index=False)
     with pd.option_context("display.width", 160, "display.max_colwidth", 60):
         print(f"blind trials: {len(t)} folders, snr {args.snr}, {args.permutations} permutations, "
-              f"{args.seeds} seeds x {len(blind.QUICK_KINDS)} quick kinds (bases {args.bases or 'own'}, tier "
+              f"{args.seeds} seeds x {len(kinds)} quick kinds (bases {args.bases or 'own'}, tier "
               f"{args.tier or 'own'}), {args.none_seeds} no-effect folders ({none_tier}), {args.damage_seeds} "
               f"damage seeds")
         for over, title in ((False, "each observable's own p-values"),

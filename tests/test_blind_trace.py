@@ -42,6 +42,25 @@ def base(tmp_path_factory):
     return blind.base_folder(7, "suspension", tmp_path_factory.mktemp("cache"))
 
 
+def test_base_folders_written_by_two_processes_at_once(tmp_path, monkeypatch):
+    """Two processes sharing the cache: the second writes the same folder while the first has written its own
+    copy but not yet moved it into place. Each writes apart; the first to move its copy wins, nothing is left half
+    written (the shared temporary folder of before let the second delete the first's copy)."""
+    real, calls = blind.synthetic.write_dataset, []
+
+    def write_then_race(out, **kw):
+        real(out, **kw)
+        calls.append(out)
+        if len(calls) == 1:  # the other process, start to end, before this one moves its copy
+            assert blind.base_folder(7, "thickness", tmp_path) == tmp_path / "none-thickness-7"
+
+    monkeypatch.setattr(blind.synthetic, "write_dataset", write_then_race)
+    out = blind.base_folder(7, "thickness", tmp_path)
+    assert len(calls) == 2 and calls[0] != calls[1]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["none-thickness-7"]
+    assert (out / "metadata.json").exists() and data.load(out).stations is not None
+
+
 @pytest.mark.parametrize("kind", ["suspension_profile", "suspension_path", "suspension_decoy", "thickness_station",
                                   "thickness_decoy"])
 def test_the_planted_effect_has_the_stated_size_and_only_its_file_changes(tmp_path, base, kind):

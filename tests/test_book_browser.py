@@ -150,6 +150,13 @@ window.addEventListener("load", () => setTimeout(() => {
     if (!(own && own.textContent.trim()) && !(fig && fig.querySelector("figcaption .caption-number")))
       untitled.push(what(t));
   });
+  // two tables of one page captioned alike are told apart by nothing but their position
+  const seen = new Map();
+  art.querySelectorAll("table > caption").forEach((c) => {
+    const text = c.textContent.trim().replace(/\s+/g, " ");
+    if (text) seen.set(text, (seen.get(text) || 0) + 1);
+  });
+  const repeated = [...seen].filter(([, k]) => k > 1).map(([text, k]) => `${k} x ${text.slice(0, 100)}`);
   const inputs = [];
   art.querySelectorAll("div.cell_input").forEach((el) => {
     const cell = el.closest("div.cell");
@@ -157,7 +164,7 @@ window.addEventListener("load", () => setTimeout(() => {
   });
   const out = document.createElement("pre");
   out.id = "wlppm-measure";
-  out.textContent = JSON.stringify({column, wide, uncaptioned, untitled, inputs});
+  out.textContent = JSON.stringify({column, wide, uncaptioned, untitled, repeated, inputs});
   document.body.appendChild(out);
 }, 500));
 """
@@ -165,8 +172,8 @@ window.addEventListener("load", () => setTimeout(() => {
 
 def measure(page: Path, profile: Path) -> dict:
     """The page rules' measurements of `page` in Chromium: the text column's width (px), the elements wider than
-    it, the images without a numbered caption, the tables of cell outputs without a caption, the visible input
-    cells."""
+    it, the images without a numbered caption, the tables of cell outputs without a caption, the captions that
+    two tables of the page share, the visible input cells."""
     probe = page.with_name(page.stem + ".measure.html")
     probe.write_text(page.read_text().replace("</body>", f"<script>{MEASURE_JS}</script></body>"))
     run = subprocess.run([CHROMIUM, *FLAGS, WINDOW, f"--user-data-dir={profile}", "--dump-dom", probe.as_uri()],
@@ -190,9 +197,33 @@ def test_page_rules(html, page, tmp_path):
     problems = [f"wider than the text column ({w['width']} > {w['column']} px): {w['element']}" for w in m["wide"]]
     problems += [f"figure without a numbered caption: {u}" for u in m["uncaptioned"]]
     problems += [f"table without a caption: {u}" for u in m["untitled"]]
+    problems += [f"tables captioned alike: {r}" for r in m["repeated"]]
     problems += [f"visible input cell (tag it remove-input, or hide-input if the code teaches): {i}"
                  for i in m["inputs"]]
     assert not problems, f"{page}:\n" + "\n".join(problems)
+
+
+def test_page_rules_find_each_fault_of_a_made_page(tmp_path):
+    """The rules measured on a page made here with one of each fault, and one table of each kind that is fine:
+    a wide table, a figure without a number, a cell's table without a caption, two tables captioned alike, a
+    visible input cell."""
+    if CHROMIUM is None:
+        pytest.skip("Chromium is not installed (apt-get install chromium)")
+    tables = ("<div class='cell_output'><table><caption>Fine</caption><tr><td>1</td></tr></table></div>"
+              "<div class='cell_output'><table><tr><td>no caption</td></tr></table></div>"
+              + "<div class='cell_output'><table><caption>Twice</caption><tr><td>2</td></tr></table></div>" * 2
+              + "<table><caption>Wide</caption><tr><td style='min-width:2000px'>3</td></tr></table>")
+    page = tmp_path / "made.html"
+    page.write_text("<html><body><main><article class='bd-article' style='width:600px'>"
+                    "<figure><img src='data:image/gif;base64,R0lGODlhAQABAAAAACw='></figure>"
+                    f"<div class='cell'><div class='cell_input'>x = 1</div></div>"
+                    f"<div class='cell tag_hide-input'><div class='cell_input'>y = 2</div></div>{tables}"
+                    "</article></main></body></html>")
+    m = measure(page, tmp_path / "profile")
+    assert m["column"] == pytest.approx(600, abs=1)
+    assert [w["element"].split()[-1] for w in m["wide"]] == ["Wide3"]
+    assert len(m["uncaptioned"]) == 1 and [u.split("> ")[1] for u in m["untitled"]] == ["no caption"]
+    assert m["repeated"] == ["2 x Twice"] and [i.split("> ")[1] for i in m["inputs"]] == ["x = 1"]
 
 
 def test_not_converted_names_real_pages():

@@ -395,16 +395,22 @@ def default_cache() -> Path:
 
 def base_folder(seed: int, tier: str, cache_dir=None) -> Path:
     """The no-effect folder of `tier` (`TIERS`) for `seed`, written once into `cache_dir` (default
-    `default_cache`) and reused."""
+    `default_cache`) and reused. Safe for processes sharing the cache: each writes its own temporary folder
+    and the first to rename it into place wins."""
     if tier not in TIERS:
         raise ValueError(f"unknown tier {tier!r}; expected one of {', '.join(TIERS)}")
     out = Path(cache_dir or default_cache()) / f"none-{tier}-{int(seed)}"
     if not (out / "metadata.json").exists():
-        tmp = out.with_name(out.name + ".partial")
-        shutil.rmtree(tmp, ignore_errors=True)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f"{out.name}.", suffix=".partial", dir=out.parent))
         synthetic.write_dataset(tmp, seed=int(seed), effects=[], parts=TIERS[tier])
-        shutil.rmtree(out, ignore_errors=True)
-        tmp.rename(out)
+        try:
+            tmp.rename(out)
+        except OSError:  # another process put it there first, or a stale folder without metadata is in the way
+            if not (out / "metadata.json").exists():
+                shutil.rmtree(out, ignore_errors=True)
+                tmp.rename(out)
+            shutil.rmtree(tmp, ignore_errors=True)
     return out
 
 

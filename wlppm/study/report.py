@@ -177,18 +177,19 @@ class Tables:
 
 #: the glance columns split in two tables that each fit the text column (a reader follows a row by its label)
 GLANCE_SPLIT = (GLANCE_COLUMNS[:5], (GLANCE_COLUMNS[0], *GLANCE_COLUMNS[5:]))
-#: the captions of the two tables of `GLANCE_SPLIT`
-GLANCE_CAPTIONS = ("Results at a glance: each quantity, the seed paper's value, the book's value and the verdict",
-                   "Results at a glance: the series behind each result and, for a result the generator planted, "
+#: the captions of the two tables of `GLANCE_SPLIT` ({chapter}: the chapter's title)
+GLANCE_CAPTIONS = ("{chapter} at a glance: each quantity, the seed paper's value, the book's value and the verdict",
+                   "{chapter} at a glance: the series behind each result and, for a result the generator planted, "
                    "the recovered value against the truth")
 
 
-def glance(rows: list[dict]) -> Tables:
+def glance(rows: list[dict], chapter: str = "Results") -> Tables:
     """A chapter's rows of the book's results-at-a-glance table (the intro and the last page paste each chapter's
     ``glance`` key). Each row is a dict over `GLANCE_COLUMNS`: short labels, numbers already rounded to text with
     units in words; ``series`` is "measured" or "reconstructed"; for a result the generator planted, the planted
     value and the recovered value with its interval and whether it covers the truth; "–" where it does not apply.
-    Shown as two tables (`GLANCE_SPLIT`): the result and its verdict, then the data behind it and its recovery.
+    Shown as two tables (`GLANCE_SPLIT`): the result and its verdict, then the data behind it and its recovery,
+    captioned with `chapter` (its title), so that the glance page, which pastes every chapter's, tells them apart.
     """
     bad = [sorted(set(r) - set(GLANCE_COLUMNS)) for r in rows if set(r) - set(GLANCE_COLUMNS)]
     if bad:
@@ -196,4 +197,4 @@ def glance(rows: list[dict]) -> Tables:
     df = pd.DataFrame([{c: r.get(c, MISSING) for c in GLANCE_COLUMNS} for r in rows], columns=list(GLANCE_COLUMNS))
     df = df.fillna(MISSING)
     return Tables(*(table(df, {c: c for c in cols}, caption=caption)
-                    for cols, caption in zip(GLANCE_SPLIT, GLANCE_CAPTIONS)))
+                    for cols, caption in zip(GLANCE_SPLIT, (c.format(chapter=chapter) for c in GLANCE_CAPTIONS))))

@@ -26,7 +26,13 @@ whose null judges a property of the station on the 16 stations that carry gauges
 Over the observables (Bonferroni) the trace passes in 68/120, a trace told only the carrier in 87/120 and one
 told the planted effect itself (`wlppm.study.blind.oracle_trace`) in 99/120 (75-89 %); on the strain kinds 10/60,
 27/60 and 39/60: the other 21 strain effects are beyond what these rows show under this null at this
-signal-to-noise ratio.
+signal-to-noise ratio. With more signal (``--snr``, the same 120 folders, over the observables) the trace, the
+carrier-told and the planted-told traces pass in 81, 95 and 107/120 at SNR 1.5 and 86, 98 and 110/120 at SNR 2;
+at SNR 3 (without the thickness kinds, whose effect then takes a layer below the data contract's 20 mm) 70, 82
+and 93/100. An effect on one gauge type is never the trace's first candidate at p < 0.01 (0/20 at every SNR) and
+even the planted effect stays at 15-16/20 from SNR 1.5 to 3: each gauge type's readings are studentised by their
+own spread (the types differ), which an effect on one type inflates, so its partial R² is capped near that type's
+share of the readings.
 """
 
 from __future__ import annotations

@@ -61,6 +61,14 @@ def test_base_folders_written_by_two_processes_at_once(tmp_path, monkeypatch):
     assert (out / "metadata.json").exists() and data.load(out).stations is not None
 
 
+def test_a_stale_base_folder_without_metadata_is_replaced(tmp_path):
+    (tmp_path / "none-thickness-7").mkdir()
+    (tmp_path / "none-thickness-7" / "stations.csv").write_text("half written")
+    out = blind.base_folder(7, "thickness", tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["none-thickness-7"]
+    assert (out / "metadata.json").exists() and len(data.load(out).stations) > 0
+
+
 @pytest.mark.parametrize("kind", ["suspension_profile", "suspension_path", "suspension_decoy", "thickness_station",
                                   "thickness_decoy"])
 def test_the_planted_effect_has_the_stated_size_and_only_its_file_changes(tmp_path, base, kind):

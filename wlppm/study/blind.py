@@ -406,11 +406,12 @@ def base_folder(seed: int, tier: str, cache_dir=None) -> Path:
         synthetic.write_dataset(tmp, seed=int(seed), effects=[], parts=TIERS[tier])
         try:
             tmp.rename(out)
-        except OSError:  # another process put it there first, or a stale folder without metadata is in the way
-            if not (out / "metadata.json").exists():
-                shutil.rmtree(out, ignore_errors=True)
+        except OSError:  # a folder is in the way: another process's copy (keep it) or a stale one (replace it)
+            if (out / "metadata.json").exists():
+                shutil.rmtree(tmp)
+            else:
+                shutil.rmtree(out)
                 tmp.rename(out)
-            shutil.rmtree(tmp, ignore_errors=True)
     return out
 
 

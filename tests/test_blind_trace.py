@@ -27,13 +27,13 @@ BASES = 2
 NONE_SEEDS = range(100, 110)
 
 #: the rates of the tracer on main, measured on this test's design (`benchmarks/blind_rates.py --seeds 6 --bases 2
-#: --none-seeds 0` gives the same folders): hit without a wrong cause 20/36 = 56 % (95 % interval 38-72 %): 16/18 on
-#: the thickness and suspension kinds, 4/18 on the strain kinds; decoys named 0/18, a wrong cause 0/36. Over 20
-#: seeds (bases 4): 71/120 = 59 %, the strain kinds 14/60 (station 5/20, interaction 9/20, one gauge type 0/20)
-HIT_MEASURED = ("hit without a wrong cause in 20/36 = 56 % of this test's effect folders (95 % interval 38-72 %): "
-                "16/18 on thickness and suspension, 4/18 on the strains, where the cluster null (a hidden value "
+#: --none-seeds 0` gives the same folders): hit without a wrong cause 22/36 = 61 % (95 % interval 43-77 %): 17/18 on
+#: the thickness and suspension kinds, 5/18 on the strain kinds; decoys named 0/18, a wrong cause 0/36. Over 20
+#: seeds (bases 4): 79/120 = 66 %, the strain kinds 21/60 (station 7/20, interaction 10/20, one gauge type 4/20)
+HIT_MEASURED = ("hit without a wrong cause in 22/36 = 61 % of this test's effect folders (95 % interval 43-77 %): "
+                "17/18 on thickness and suspension, 5/18 on the strains, where the cluster null (a hidden value "
                 "per station is allowed) leaves 16 stations to judge a station property by, and an effect on one "
-                "gauge type is studentised away with its gauge type's spread")
+                "gauge type is carried by 16 of the 48 readings")
 
 
 # ---------------------------------------------------------------------------------------------- the generator

@@ -13,26 +13,27 @@ strains and laws of damage go as powers of these), the shapes of each property t
 and steps at its quartiles, a bend and an S: an effect is seldom linear in its carrier), the same shapes of each
 covariate that varies over the rows of a series in time that is not centred per epoch (the rut increments'
 interval temperature and cycles: a rate of rutting is far from linear in the temperature), the product of each
-pair of those properties (an interaction), and for a carrier with many distinct values on every wheel path (the
-initial profile at the points of a lap) each shape on one path alone. Near copies (|r| > 0.999) are dropped; the
-family-wise correction pays for the rest (a max-statistic: closely related shapes of one carrier cost little), and
-the count goes into the report.
+pair of those properties (an interaction), for a carrier with many distinct values on every wheel path (the
+initial profile at the points of a lap) each shape on one path alone, and where the rows fall in classes with their
+own variance (`NullScheme.classes`: the gauge types) each shape on one class alone. Near copies (|r| > 0.999) are
+dropped; the family-wise correction pays for the rest (a max-statistic: closely related shapes of one carrier cost
+little), and the count goes into the report.
 
 Measured on blind folders (`benchmarks/blind_rates.py --seeds 20 --bases 4 --none-seeds 40 --oracle`, 999
 permutations, SNR 1, each kind's own tier), on each observable's own p-values: the carrier first at p < 0.01
-without a wrong cause in 58/60 folders of the thickness and suspension kinds and in 15/60 of the strain kinds,
+without a wrong cause in 58/60 folders of the thickness and suspension kinds and in 21/60 of the strain kinds,
 whose null judges a property of the station on the 16 stations that carry gauges, not on their 42-48 readings
 (`NULL_SCHEMES["strains"]`); no wrong cause (0/120), a hidden decoy named in 1/60, 39/40 no-effect folders clean.
-Over the observables (Bonferroni) the trace passes in 68/120, a trace told only the carrier in 87/120 and one
-told the planted effect itself (`wlppm.study.blind.oracle_trace`) in 99/120 (75-89 %); on the strain kinds 10/60,
-27/60 and 39/60: the other 21 strain effects are beyond what these rows show under this null at this
-signal-to-noise ratio. With more signal (``--snr``, the same 120 folders, over the observables) the trace, the
-carrier-told and the planted-told traces pass in 81, 95 and 107/120 at SNR 1.5 and 86, 98 and 110/120 at SNR 2;
-at SNR 3 (without the thickness kinds, whose effect then takes a layer below the data contract's 20 mm) 70, 82
-and 93/100. An effect on one gauge type is never the trace's first candidate at p < 0.01 (0/20 at every SNR) and
-even the planted effect stays at 15-16/20 from SNR 1.5 to 3: each gauge type's readings are studentised by their
-own spread (the types differ), which an effect on one type inflates, so its partial R² is capped near that type's
-share of the readings.
+Over the observables (Bonferroni) the trace passes in 68/120, a trace told only the carrier in 93/120 and one
+told the planted effect itself (`wlppm.study.blind.oracle_trace`) in 105/120 (80-93 %); on the strain kinds 10/60,
+33/60 and 45/60: the other 15 strain effects are beyond what these rows show under this null at this
+signal-to-noise ratio. With more signal (``--snr``, the same folders, over the observables) the three pass in 95,
+109 and 116/120 at SNR 2, and on the strain kinds in 44, 52 and 58/60 at SNR 3. The strains are judged by the
+likelihood ratio with one variance per gauge type, with each shape on one type alone among the candidates: an
+effect on one gauge type is then the trace's first candidate at p < 0.01 over the observables in 1, 9 and 13 of 20
+folders at SNR 1, 2 and 3, and the planted effect in 19-20/20. Judged by the partial R² of the studentised
+readings, without those shapes, the trace found it in 0/20 at every SNR and the planted effect in 12-16/20: an
+effect on one type inflates that type's spread, so its partial R² is capped near the type's share of the readings.
 """
 
 from __future__ import annotations
@@ -88,13 +89,15 @@ def systematic_candidates(basic: pd.DataFrame, observable: str) -> pd.DataFrame:
     carriers = [c for c in kinds["properties"] if "_x_" not in c and basic[c].nunique(dropna=True) > 3]
     paths = [c for c in inds if c.startswith("wheel_path=")]
     distinct = lambda c: min((basic.loc[basic[p] == 1, c].nunique() for p in paths), default=0)
-    path_shapes = {p: [c for c in carriers if distinct(c) >= PATH_SHAPE_MIN_VALUES] for p in paths}
+    group_shapes = {p: [c for c in carriers if distinct(c) >= PATH_SHAPE_MIN_VALUES] for p in paths}
     scheme = NULL_SCHEMES.get(observable)
+    if scheme is not None and scheme.classes is not None:  # an effect of any form on one class alone
+        group_shapes.update({g: carriers for g in inds if g.startswith(f"{scheme.classes}=")})
     series = scheme is not None and scheme.time is not None and not scheme.demean
     in_series = list(kinds["covariates"]) if series else []  # `shape_columns` skips one with under four values
     return build_candidates(table("properties"), table("terms"), table("covariates"), indicators, transforms=hints,
                             indicator_interactions=with_terms, shapes=carriers + in_series, products=carriers,
-                            indicator_shapes={p: c for p, c in path_shapes.items() if c},
+                            indicator_shapes={g: c for g, c in group_shapes.items() if c},
                             property_covariates=_in_time(basic, kinds["covariates"], observable))
 
 
@@ -122,7 +125,9 @@ class NullScheme:
     mean: studentised rows) ; ``demean``: index levels whose cells the residual and candidates are centred in
     (two-way panel: what is common to a wheel path at an epoch is not tested); ``holdout``: how rows are grouped
     so that no group is in both the fit and the score of a correction (``segment`` = contiguous segments of
-    each lap, ``level:<a>+<b>`` = one group per value of those levels); ``why``: the reason, in words."""
+    each lap, ``level:<a>+<b>`` = one group per value of those levels); ``classes``: an index level whose
+    classes have their own variance (the gauge types), judged by the likelihood ratio with one variance per
+    class instead of the partial R² (`wlppm.validation.trace`'s ``classes``); ``why``: the reason, in words."""
 
     scheme: str
     order: str | None
@@ -135,6 +140,7 @@ class NullScheme:
     demean: tuple | None = None
     time_scheme: str = "block"
     skip_first: int = 0
+    classes: str | None = None
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -188,9 +194,11 @@ NULL_SCHEMES = {
         "station is tested against the stations (as many independent values as stations), an effect on one "
         "gauge type against the shuffles within stations, which the hidden station value does not touch. The "
         "gauge types differ in spread, so each reading is studentised by its gauge type's residual variance "
-        "about the type's mean (weighted least squares); a bias of one gauge type (its indicator) is a candidate "
-        "like any other, tested against the shuffles within stations",
-        units=("wheel_path", "station"), weighting="by:gauge"),
+        "about the type's mean (weighted least squares), and a candidate is judged by the likelihood ratio with one "
+        "variance per gauge type: an effect on one type inflates that type's spread, so its partial R² on the "
+        "studentised readings could not exceed the type's share of them; a bias of one gauge type (its indicator) "
+        "is a candidate like any other, tested against the shuffles within stations",
+        units=("wheel_path", "station"), weighting="by:gauge", classes="gauge"),
     "suspension_deflection": NullScheme("phase", "distance_m", "segment", _PROFILE_LAP),
     "profile_change": NullScheme("phase", "distance_m", "segment", _PROFILE_LAP),
     "rut_depth_panel": NullScheme("panel", "station", "segment", _PANEL, units=("wheel_path", "station"),
@@ -226,6 +234,8 @@ def trace_keywords(scheme: NullScheme, index: pd.Index, residual: pd.Series) -> 
         kw["time_scheme"] = scheme.time_scheme
     if scheme.weighting.startswith("by:"):
         kw["weights"] = class_weights(residual, _level(index, scheme.weighting[3:]))
+    if scheme.classes is not None:
+        kw["classes"] = pd.Series(_level(index, scheme.classes), index=index)
     return kw
 
 

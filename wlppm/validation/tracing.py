@@ -15,18 +15,19 @@ from wlppm.validation.nulls import SCHEMES, Null, make_null, rearranged
 # --------------------------------------------------------------------------------------------------------------
 
 #: Columns of `trace`'s table, one row per candidate in rank order (selected ones in order of selection, then
-#: the rest by share, the excluded last): ``selected``/``step``; ``share`` of the residual's variance (at entry
-#: for selected candidates, beyond all selected ones for the others); ``partial_r2`` (the test statistic);
+#: the rest by statistic, the excluded last): ``selected``/``step``; ``share`` of the residual's variance (at
+#: entry for selected candidates, beyond all selected ones for the others); ``partial_r2`` (of the residual left
+#: at that step); ``statistic`` (what the p-value is of: the partial R², or with `classes` the likelihood ratio);
 #: ``marginal_share`` (r² on its own); ``coefficient`` (residual unit per candidate unit, in the model of the
 #: selected candidates plus itself); ``std_coefficient``; ``sign``; ``p_value`` (family-wise);
 #: ``significant``; ``aliases`` (|r| ≥ alias_threshold); ``note`` (why excluded); ``partial_r`` (with the
 #: residual given the selected candidates); ``alias_of`` / ``separable``; ``p_without_influential``.
 #: ``attrs``: alpha, n, n_permutations, seed, n_significant, summary, messages, residual_mean, residual_sd,
 #: between_group_share, grouped, cyclic, null, null_description, exact, min_p_value, n_candidates (the
-#: family the correction pays for), weighting, alias_sets, influence, without_influential.
+#: family the correction pays for), weighting, statistic, alias_sets, influence, without_influential.
 TRACE_COLUMNS = (
-    "rank", "selected", "step", "share", "partial_r2", "marginal_share", "coefficient", "std_coefficient",
-    "sign", "p_value", "significant", "aliases", "note", "partial_r", "alias_of", "separable",
+    "rank", "selected", "step", "share", "partial_r2", "statistic", "marginal_share", "coefficient",
+    "std_coefficient", "sign", "p_value", "significant", "aliases", "note", "partial_r", "alias_of", "separable",
     "p_without_influential",
 )
 
@@ -291,20 +292,39 @@ def _null_chunks(null: Null, seed: int, n_permutations: int, n: int):
     return chunks, False
 
 
-def _step(e: np.ndarray, Z: np.ndarray, Q: np.ndarray, arrangements, exact: bool, n_draws: int):
-    """One selection step: the partial R² of the current residual `e` on each orthonormalised candidate (the
-    columns of Z), and its family-wise p-value from the null distribution of the largest partial R² over Z
-    (Westfall & Young's max-statistic; Freedman & Lane: the current residual is rearranged, and the part of a
-    rearranged residual in the span of the model so far is removed from its sum of squares)."""
+def _class_lr(e: np.ndarray, Z: np.ndarray, classes: list, beta: np.ndarray) -> np.ndarray:
+    """Σ_c n_c log(RSS0_c / RSS1_c) of residuals `e` (b, n) (already free of the model so far) on each unit
+    column of `Z`, fitted with coefficients `beta` (b, p): the likelihood ratio when each class of rows
+    (`classes`, a list of row-index arrays) has its own variance, evaluated at the weighted fit."""
+    t = np.zeros(beta.shape)
+    for idx in classes:
+        ec, zc = e[:, idx], Z[idx]
+        a = np.sum(ec**2, axis=1)[:, None]
+        rss1 = a - 2 * beta * (ec @ zc) + beta**2 * np.sum(zc**2, axis=0)[None, :]
+        t += idx.size * (np.log(np.maximum(a, 1e-300)) - np.log(np.maximum(rss1, 1e-300 + 1e-12 * a)))
+    return t
+
+
+def _step(e: np.ndarray, Z: np.ndarray, Q: np.ndarray, arrangements, exact: bool, n_draws: int,
+          classes: list | None = None):
+    """One selection step: the statistic of the current residual `e` on each orthonormalised candidate (the
+    columns of Z: its partial R², or with `classes` the class likelihood ratio `_class_lr`), and its family-wise
+    p-value from the null distribution of the largest statistic over Z (Westfall & Young's max-statistic;
+    Freedman & Lane: the current residual is rearranged, and the part of a rearranged residual in the span of
+    the model so far is removed)."""
     ee = float(e @ e)
     proj = e @ Z
-    t_obs = proj**2 / ee
+    t_obs = proj**2 / ee if classes is None else _class_lr(e[None, :], Z, classes, proj[None, :])[0]
     exceed = np.zeros(Z.shape[1])
     total = 0
     for idx in arrangements():
         E = rearranged(e, idx)
-        den = ee - np.sum((E @ Q) ** 2, axis=1)  # every arrangement is orthogonal (a permutation): ΣE² = eᵀe
-        t_max = np.max((E @ Z) ** 2, axis=1) / np.maximum(den, 1e-300)
+        EQ = E @ Q
+        if classes is None:
+            den = ee - np.sum(EQ**2, axis=1)  # every arrangement is orthogonal (a permutation): ΣE² = eᵀe
+            t_max = np.max((E @ Z) ** 2, axis=1) / np.maximum(den, 1e-300)
+        else:
+            t_max = np.max(_class_lr(E - EQ @ Q.T, Z, classes, E @ Z), axis=1)
         exceed += np.sum(t_max[:, None] >= t_obs[None, :] * (1 - 1e-10), axis=0)
         total += idx.shape[0]
     p = exceed / total if exact else (1.0 + exceed) / (1.0 + n_draws)
@@ -312,13 +332,13 @@ def _step(e: np.ndarray, Z: np.ndarray, Q: np.ndarray, arrangements, exact: bool
 
 
 def _select(Xw: np.ndarray, scale: np.ndarray, Q: np.ndarray, e: np.ndarray, arrangements, exact: bool,
-            n_draws: int, alpha: float, max_steps: int | None, names: list):
+            n_draws: int, alpha: float, max_steps: int | None, names: list, classes: list | None = None):
     """Step 5: forward selection. Each step tests the remaining candidates (orthogonalised against the base
     model and the candidates selected so far); the best enters if its p-value ≤ alpha. p-values are made
     monotone over the steps (step-down). Returns per-candidate arrays, the selected ones, notes on collinear
     candidates and the basis of the final model."""
     p = Xw.shape[1]
-    out = {k: np.full(p, np.nan) for k in ("p_value", "step", "share", "partial_r2")}
+    out = {k: np.full(p, np.nan) for k in ("p_value", "step", "share", "partial_r2", "statistic")}
     remaining, selected, collinear = list(range(p)), [], {}
     ss_tot, p_floor = float(e @ e), 0.0
     steps = p if max_steps is None else int(max_steps)
@@ -331,17 +351,19 @@ def _select(Xw: np.ndarray, scale: np.ndarray, Q: np.ndarray, e: np.ndarray, arr
             if not ok and j not in collinear:
                 collinear[j] = "collinear with " + ", ".join(names[k] for k in selected)
         Z = np.where(usable, Z / np.sqrt(np.where(usable, norm2, 1.0)), 0.0)
-        t_obs, proj, p_step = _step(e, Z, Q, arrangements, exact, n_draws)
+        t_obs, proj, p_step = _step(e, Z, Q, arrangements, exact, n_draws, classes)
+        r2 = proj**2 / float(e @ e)
         p_step = np.maximum(p_step, p_floor)
         best = int(np.argmax(np.where(usable, t_obs, -1.0)))
         if not usable[best] or p_step[best] > alpha or len(selected) >= steps or n - Q.shape[1] < 3:
             for k, jj in enumerate(remaining):
                 out["p_value"][jj] = p_step[k] if usable[k] else 1.0
                 out["share"][jj] = proj[k] ** 2 / ss_tot
-                out["partial_r2"][jj] = t_obs[k]
+                out["partial_r2"][jj], out["statistic"][jj] = r2[k], t_obs[k]
             break
         j = remaining[best]
-        out["p_value"][j], out["share"][j], out["partial_r2"][j] = p_step[best], proj[best] ** 2 / ss_tot, t_obs[best]
+        out["p_value"][j], out["share"][j], out["partial_r2"][j] = p_step[best], proj[best] ** 2 / ss_tot, r2[best]
+        out["statistic"][j] = t_obs[best]
         out["step"][j] = len(selected) + 1
         p_floor = p_step[best]
         Q = np.column_stack([Q, Z[:, best]])
@@ -448,16 +470,16 @@ def _influence(Q: np.ndarray, e: np.ndarray, labels: pd.Index, threshold: float 
 
 def _table(names, out, selected, collinear, coef, partial_r, marginal, std_coef, corr, alias_sets, notes,
            alpha: float, threshold: float) -> pd.DataFrame:
-    """Step 9: the ranked table (selected candidates in order of selection, then the rest by share), with the
-    excluded candidates last."""
+    """Step 9: the ranked table (selected candidates in order of selection, then the rest by statistic), with
+    the excluded candidates last."""
     p, n_x = len(names), len(notes)
     alias_of = [""] * p
     set_of = {s["selected"] for s in alias_sets}
     for s in alias_sets:
         for m in s["members"][1:]:
             alias_of[names.index(m)] = alias_of[names.index(m)] or s["selected"]
-    share = np.where(np.isnan(out["share"]), -np.inf, out["share"])
-    order = list(selected) + [j for j in np.argsort(-share, kind="stable") if j not in selected]
+    stat = np.where(np.isnan(out["statistic"]), -np.inf, out["statistic"])
+    order = list(selected) + [j for j in np.argsort(-stat, kind="stable") if j not in selected]
     pad = lambda v, fill: np.concatenate([np.asarray(v, dtype=float)[order], np.full(n_x, fill)])
     text = lambda v: [v[j] for j in order] + [""] * n_x
     close = np.abs(corr) >= threshold
@@ -465,7 +487,8 @@ def _table(names, out, selected, collinear, coef, partial_r, marginal, std_coef,
         "rank": np.arange(1, p + n_x + 1),
         "selected": np.r_[[j in selected for j in order], np.zeros(n_x, bool)].astype(bool),
         "step": pad(out["step"], np.nan), "share": pad(out["share"], np.nan),
-        "partial_r2": pad(out["partial_r2"], np.nan), "marginal_share": pad(marginal, np.nan),
+        "partial_r2": pad(out["partial_r2"], np.nan), "statistic": pad(out["statistic"], np.nan),
+        "marginal_share": pad(marginal, np.nan),
         "coefficient": pad(coef, np.nan), "std_coefficient": pad(std_coef, np.nan), "sign": pad(np.sign(coef), np.nan),
         "p_value": pad(out["p_value"], np.nan), "significant": False,
         "aliases": text([", ".join(names[k] for k in np.flatnonzero(close[j]) if k != j) for j in range(p)]),
@@ -535,7 +558,8 @@ def trace(residual, candidates: pd.DataFrame, seed: int = 0, n_permutations: int
           groups=None, cyclic: bool = False, alias_threshold: float = 0.7, max_missing: float = 0.25,
           max_steps: int | None = None, *, null: str | None = None, order=None, units=None, time=None,
           unit_scheme: str = "exchangeable", time_scheme: str = "block", block_length=None, weights=None,
-          studentize: str | None = None, influence: bool = True, cook_threshold: float | None = None, influence_by=None) -> pd.DataFrame:
+          studentize: str | None = None, influence: bool = True, cook_threshold: float | None = None,
+          influence_by=None, classes=None) -> pd.DataFrame:
     """Rank candidate explanations of a residual by the share of its variance each explains, with family-wise
     permutation p-values under a null that respects the dependence between rows.
 
@@ -543,7 +567,12 @@ def trace(residual, candidates: pd.DataFrame, seed: int = 0, n_permutations: int
     the residual of the model so far (Freedman & Lane 1983): every remaining candidate is orthogonalised
     against the base model and the selected ones, its statistic is the partial R² of the current residual on
     it, and the null distribution of the *largest* statistic comes from rearranging the current residual by
-    the `null` scheme; the best candidate enters if its p-value ≤ `alpha`. p-values are monotone over the
+    the `null` scheme; the best candidate enters if its p-value ≤ `alpha`. With `classes` (rows of a few kinds,
+    each with its own variance: the gauge types), the statistic is the likelihood ratio of the normal model with
+    one variance per class, Σ_c n_c log(RSS0_c / RSS1_c), at the weighted fit: an effect in one class inflates
+    that class's variance, so on studentised rows its partial R² cannot exceed the class's share of the rows,
+    while the likelihood ratio −n_c log(1 − R²_c) grows with the share R²_c it explains within the class. With
+    one class the two are monotone in each other (the same ranks and p-values). p-values are monotone over the
     steps, and the first step is a level-`alpha` test of "no candidate explains anything" (exact for
     exchangeable rows and rotations, approximate for blocks). A near-copy of a selected candidate is credited
     only with what is left beyond it.
@@ -578,6 +607,8 @@ def trace(residual, candidates: pd.DataFrame, seed: int = 0, n_permutations: int
     order, units, time : position along the line or lap, unit label, time, as the scheme needs.
     weights : inverse variance per row (weighted least squares; the studentised residual is rearranged);
         ``studentize='groups'`` weights each group by 1 / its residual variance instead.
+    classes : per-row class with its own variance (the class likelihood-ratio statistic above; give the
+        classes' inverse variances as `weights` too); each class needs at least 3 rows.
     influence : leverage and Cook's distance of the selected model (of the base and the first-ranked
         candidate when nothing is selected), per row or per `influence_by` group (``attrs['influence']``);
         rows above `cook_threshold` (default 4/n, or 4/groups) are dropped for a second trace
@@ -595,7 +626,7 @@ def trace(residual, candidates: pd.DataFrame, seed: int = 0, n_permutations: int
         raise ValueError(f"n_permutations must be a positive integer, got {n_permutations}")
     scheme = _scheme(null, groups, cyclic)
     per_row = {"groups": groups, "order": order, "units": units, "time": time, "weights": weights,
-               "influence_by": influence_by}
+               "influence_by": influence_by, "classes": classes}
     r, weighting = _setup(residual, candidates, scheme, max_missing, studentize, per_row)
     base = _base_model(r)
     nul = make_null(scheme, r.codes, base.e, length=block_length, panel=r.panel, unit_scheme=unit_scheme,
@@ -628,14 +659,28 @@ def _setup(residual, candidates, scheme: str, max_missing: float, studentize, pe
     return r, weighting
 
 
+def _classes(r: _Rows) -> list | None:
+    """Row indices of each class of `classes` on the rows used (None without classes)."""
+    c = r.aligned.get("classes")
+    if c is None:
+        return None
+    codes, levels = pd.factorize(c.loc[r.labels].to_numpy())
+    counts = np.bincount(codes, minlength=len(levels))
+    if counts.min() < 3:
+        raise ValueError(f"classes: every class needs at least 3 rows used; {levels[counts.argmin()]!r} has "
+                         f"{counts.min()}")
+    return [np.flatnonzero(codes == k) for k in range(len(levels))]
+
+
 def _rank(r: _Rows, base: _Base, nul: Null, seed: int, n_permutations: int, alpha: float, max_steps,
           alias_threshold: float, cook_threshold) -> pd.DataFrame:
     """Steps 5-9: selection under the null, coefficients, aliases, influence, the ranked table and its attrs."""
     n, names = len(r.labels), base.names
     arrangements, exact = _null_chunks(nul, seed, n_permutations, n)
     scale = np.sum(base.Xw**2, axis=0)
+    cls = _classes(r)
     out, selected, collinear, Q = _select(base.Xw, scale, base.Q, base.e, arrangements, exact, n_permutations,
-                                             alpha, max_steps, names)
+                                             alpha, max_steps, names, cls)
     ys = r.s * r.y
     coef, partial_r = _coefficients(base.Q, base.Xs, ys, selected)
     Xn = base.Xw / np.sqrt(scale)[None, :]
@@ -659,6 +704,7 @@ def _rank(r: _Rows, base: _Base, nul: Null, seed: int, n_permutations: int, alph
         residual_mean=float(np.average(r.y, weights=r.s**2)), residual_sd=float(np.sqrt(base.ss_tot / np.sum(r.s**2))),
         between_group_share=1.0 - base.ss_tot / base.ss_total if base.ss_total > 0 else 0.0,
         null_description=nul.description, exact=exact,
+        statistic="partial R²" if cls is None else "class likelihood ratio",
         min_p_value=size if exact else max(1.0 / (1 + n_permutations), size),
         n_candidates=len(names), alias_sets=sets, influence=infl,
     )

@@ -1,0 +1,131 @@
+"""`trace`'s class likelihood ratio (``classes=``): rows of a few kinds, each with its own variance (the gauge
+types of a strain reading). Checked against a least-squares fit done here (the statistic is
+Σ_c n_c log(RSS0_c / RSS1_c) of the weighted fit), against the closed form −n log(1 − R²) with one class (so the
+same ranks and p-values as the partial R²), against the cap it exists to lift (on studentised rows a candidate on
+one class explains at most that class's share), and for its level against the binomial distribution of false
+positives on readings with a hidden station value and gauge types of unequal spread."""
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from wlppm.validation import trace
+
+SD = {"a": 1.0, "b": 3.0, "c": 8.0}
+
+
+def _readings(n_stations=16):
+    rows = [(p, s, g) for p in ("in", "out") for s in range(n_stations // 2) for g in SD]
+    index = pd.MultiIndex.from_tuples(rows, names=["wheel_path", "station", "gauge"])
+    return index, index.droplevel("gauge").factorize()[0], index.get_level_values("gauge").to_numpy()
+
+
+def _class_weights(y, gauge):
+    dev = y - pd.Series(y).groupby(gauge).transform("mean").to_numpy()
+    return 1.0 / pd.Series(dev**2).groupby(gauge).transform("mean").to_numpy()
+
+
+def _wls_lr(y, x, w, gauge):
+    """Σ_c n_c log(RSS0_c / RSS1_c) of the weighted residuals, by lstsq: intercept only, then intercept + x."""
+    s = np.sqrt(w)
+    rss = []
+    for A in (np.ones((y.size, 1)), np.column_stack([np.ones(y.size), x])):
+        beta = np.linalg.lstsq(A * s[:, None], y * s, rcond=None)[0]
+        e = s * (y - A @ beta)
+        rss.append(pd.Series(e**2).groupby(gauge).sum())
+    n = pd.Series(gauge).value_counts()
+    return float((n * np.log(rss[0] / rss[1])).sum())
+
+
+def test_statistic_is_the_sum_over_classes_of_a_least_squares_fit():
+    rng = np.random.default_rng(3)
+    index, station, gauge = _readings()
+    sd = np.array([SD[g] for g in gauge])
+    cand = pd.DataFrame({"x": rng.normal(size=station.max() + 1)[station], "z": rng.normal(size=len(index)),
+                         "x_on_a": np.where(gauge == "a", rng.normal(size=len(index)), 0.0)}, index=index)
+    y = 0.7 * cand["x_on_a"].to_numpy() + sd * rng.normal(size=len(index))
+    w = _class_weights(y, gauge)
+    t = trace(y, cand, weights=w, classes=gauge, n_permutations=99, alpha=1e-9, influence=False)
+    assert t.attrs["statistic"] == "class likelihood ratio" and not t["selected"].any()
+    for c in cand:
+        assert t.loc[c, "statistic"] == pytest.approx(_wls_lr(y, cand[c].to_numpy(), w, gauge), rel=1e-9)
+    assert list(t.index) == list(t.sort_values("statistic", ascending=False).index)  # ranked by it
+
+
+def test_one_class_gives_the_partial_r2s_ranks_and_p_values():
+    rng = np.random.default_rng(5)
+    n = 40
+    cand = pd.DataFrame(rng.normal(size=(n, 6)), columns=[f"c{k}" for k in range(6)])
+    y = 0.5 * cand["c2"] + rng.normal(size=n)
+    plain = trace(y, cand, seed=1, n_permutations=499, influence=False)
+    one = trace(y, cand, seed=1, n_permutations=499, influence=False, classes=np.zeros(n))
+    assert list(one.index) == list(plain.index)
+    np.testing.assert_array_equal(one["p_value"], plain["p_value"])
+    np.testing.assert_allclose(one["statistic"], -n * np.log1p(-plain["partial_r2"]), rtol=1e-9)
+    np.testing.assert_allclose(plain["statistic"], plain["partial_r2"])
+
+
+def test_a_class_effect_is_capped_on_studentised_rows_and_not_by_the_likelihood_ratio():
+    rng = np.random.default_rng(11)
+    index, station, gauge = _readings()
+    on_a = gauge == "a"
+    x = np.where(on_a, rng.normal(size=len(index)), 0.0)
+    y = 10.0 * x + np.array([SD[g] for g in gauge]) * rng.normal(size=len(index))  # x is nearly all of class a
+    w = _class_weights(y, gauge)
+    kw = dict(weights=w, n_permutations=99, alpha=1e-9, influence=False)
+    r2 = trace(y, pd.DataFrame({"x": x}, index=index), **kw)
+    lr = trace(y, pd.DataFrame({"x": x}, index=index), classes=gauge, **kw)
+    share_a = on_a.mean()
+    assert 0.9 * share_a < r2.loc["x", "partial_r2"] <= share_a + 1e-12
+    assert lr.loc["x", "statistic"] == pytest.approx(_wls_lr(y, x, w, gauge), rel=1e-9)
+    assert 1 - np.exp(-lr.loc["x", "statistic"] / len(y)) > 2 * share_a  # the share it implies is not capped
+
+
+def _first(runs, shared, effect=0.0, classes=True, n_noise=0):
+    """First-ranked candidate and its p on readings with a hidden value per station of sd `shared` (in units of
+    each gauge type's spread) and an `effect` on type a; the candidates: a station property x, x on type a alone,
+    a hinge of it, and `n_noise` station properties that carry nothing."""
+    names, p = [], []
+    for i in range(runs):
+        rng = np.random.default_rng([17, i])
+        index, station, gauge = _readings()
+        sd = np.array([SD[g] for g in gauge])
+        x = rng.normal(size=station.max() + 1)[station]
+        on_a = np.where(gauge == "a", x, 0.0)
+        cand = pd.DataFrame({"x": x, "x_on_a": on_a, "hinge_on_a": np.where(gauge == "a", np.maximum(x, 1.0), 0.0),
+                             **{f"noise{k}": rng.normal(size=station.max() + 1)[station] for k in range(n_noise)}},
+                            index=index)
+        y = sd * (rng.normal(size=len(index)) + shared * rng.normal(size=station.max() + 1)[station]) + effect * on_a
+        units = pd.Series([f"{p}{s}" for p, s, _ in index], index=index)
+        t = trace(y, cand, null="cluster", groups=pd.Series(index.get_level_values(0), index=index), units=units,
+                  weights=_class_weights(y, gauge), classes=gauge if classes else None, n_permutations=199, seed=i,
+                  influence=False)
+        names.append(t.index[0])
+        p.append(float(t["p_value"].iloc[0]))
+    return np.array(names), np.array(p)
+
+
+RUNS = 200
+
+
+def test_class_likelihood_ratio_holds_its_level_on_heteroscedastic_cluster_noise():
+    _, p = _first(RUNS, 1.0)
+    for alpha in (0.05, 0.01):
+        assert (p <= alpha).sum() <= stats.binom.ppf(0.995, RUNS, alpha), alpha
+
+
+def test_it_finds_an_effect_on_one_class_more_often_than_the_partial_r2():
+    # among 30 candidates that carry nothing the partial R²'s cap costs power: paired on the same readings,
+    # the likelihood ratio finds the effect (first, p <= 0.05) in significantly more runs than it misses it
+    lr, r2 = ((n == "x_on_a") & (p <= 0.05) for n, p in
+              (_first(60, 0.3, effect=1.5, classes=c, n_noise=30) for c in (True, False)))
+    wins, losses = int((lr & ~r2).sum()), int((r2 & ~lr).sum())
+    assert stats.binomtest(wins, wins + losses).pvalue < 0.01 and wins > losses, (lr.sum(), r2.sum())
+
+
+def test_classes_need_three_rows_each():
+    rng = np.random.default_rng(0)
+    cls = np.array(["a"] * 18 + ["b"] * 2)
+    with pytest.raises(ValueError, match=r"classes: every class needs at least 3 rows used; 'b' has 2"):
+        trace(rng.normal(size=20), pd.DataFrame({"x": rng.normal(size=20)}), classes=cls, influence=False)

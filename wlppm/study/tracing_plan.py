@@ -196,7 +196,7 @@ NULL_SCHEMES = {
         "gauge types differ in spread, so each reading is studentised by its gauge type's residual variance "
         "about the type's mean (weighted least squares), and a candidate is judged by the likelihood ratio with one "
         "variance per gauge type: an effect on one type inflates that type's spread, so its partial R² on the "
-        "studentised readings could not exceed the type's share of them; a bias of one gauge type (its indicator) "
+        "studentised readings would stay near the type's share of them, however strong; a bias of one gauge type (its indicator) "
         "is a candidate like any other, tested against the shuffles within stations",
         units=("wheel_path", "station"), weighting="by:gauge", classes="gauge"),
     "suspension_deflection": NullScheme("phase", "distance_m", "segment", _PROFILE_LAP),
@@ -235,6 +235,9 @@ def trace_keywords(scheme: NullScheme, index: pd.Index, residual: pd.Series) -> 
     if scheme.weighting.startswith("by:"):
         kw["weights"] = class_weights(residual, _level(index, scheme.weighting[3:]))
     if scheme.classes is not None:
+        if scheme.weighting != f"by:{scheme.classes}":
+            raise ValueError(f"NullScheme: classes={scheme.classes!r} needs weighting='by:{scheme.classes}' (rows "
+                             "of unequal spread are not exchangeable across classes)")
         kw["classes"] = pd.Series(_level(index, scheme.classes), index=index)
     return kw
 

@@ -212,25 +212,38 @@ def _subset(r: _Rows, idx: np.ndarray) -> _Rows:
                  r.panel, r.aligned, r.n_finite)
 
 
+_UNIT = {"groups": "group", "classes": "class"}
+
+
 def _weights(r: _Rows, studentize) -> str:
     """Step 3: √weights of the rows (weighted least squares = OLS on rows scaled by √w): given weights
-    (inverse variances), or per-group studentisation (w = 1 / the variance of the residual about its group
-    mean, so a noisy group does not dominate; the scale is invariant under within-group rearrangements)."""
+    (inverse variances), or per-group or per-class studentisation (w = 1 / the variance of the residual about
+    its group's or class's mean, so a noisy group does not dominate; the scale is invariant under within-group
+    rearrangements)."""
+    classes = r.aligned.get("classes")
     if r.aligned.get("weights") is not None:
         if studentize:
             raise ValueError("pass weights or studentize, not both")
         r.s = np.sqrt(r.aligned["weights"].loc[r.labels].to_numpy(dtype=float))
         return "weights given"
     if not studentize:
+        if classes is not None:
+            raise ValueError("classes: give weights (the classes' inverse variances) or studentize='classes': "
+                             "rows of unequal spread are not exchangeable across classes, which the null needs")
         return "unweighted"
-    if studentize != "groups" or r.aligned.get("groups") is None:
-        raise ValueError(f"studentize={studentize!r}: expected 'groups' (with groups given)")
-    dev = r.y - pd.Series(r.y).groupby(r.codes).transform("mean").to_numpy()
-    var = pd.Series(dev**2).groupby(r.codes).transform("mean").to_numpy()
+    if studentize == "classes" and classes is not None:
+        codes = pd.factorize(classes.loc[r.labels].to_numpy())[0]
+    elif studentize == "groups" and r.aligned.get("groups") is not None:
+        codes = r.codes
+    else:
+        raise ValueError(f"studentize={studentize!r}: expected 'groups' (with groups given) or 'classes' (with "
+                         "classes given)")
+    dev = r.y - pd.Series(r.y).groupby(codes).transform("mean").to_numpy()
+    var = pd.Series(dev**2).groupby(codes).transform("mean").to_numpy()
     if (var <= 0).any():
-        raise ValueError("studentize: the residual is constant within a group")
+        raise ValueError(f"studentize: the residual is constant within a {_UNIT[studentize]}")
     r.s = 1.0 / np.sqrt(var)
-    return "studentized by group"
+    return f"studentized by {_UNIT[studentize]}"
 
 
 @dataclass
@@ -294,14 +307,15 @@ def _null_chunks(null: Null, seed: int, n_permutations: int, n: int):
 
 def _class_lr(e: np.ndarray, Z: np.ndarray, classes: list, beta: np.ndarray) -> np.ndarray:
     """Σ_c n_c log(RSS0_c / RSS1_c) of residuals `e` (b, n) (already free of the model so far) on each unit
-    column of `Z`, fitted with coefficients `beta` (b, p): the likelihood ratio when each class of rows
-    (`classes`, a list of row-index arrays) has its own variance, evaluated at the weighted fit."""
+    column of `Z`, fitted with coefficients `beta` (b, p): twice the log likelihood ratio when each class of rows
+    (`classes`, a list of row-index arrays) has its own variance, at the weighted fit rather than the maximum
+    (so slightly negative for a candidate that explains nothing)."""
     t = np.zeros(beta.shape)
     for idx in classes:
         ec, zc = e[:, idx], Z[idx]
-        a = np.sum(ec**2, axis=1)[:, None]
-        rss1 = a - 2 * beta * (ec @ zc) + beta**2 * np.sum(zc**2, axis=0)[None, :]
-        t += idx.size * (np.log(np.maximum(a, 1e-300)) - np.log(np.maximum(rss1, 1e-300 + 1e-12 * a)))
+        a = np.maximum(np.sum(ec**2, axis=1), 1e-300)[:, None]
+        drop = (2 * beta * (ec @ zc) - beta**2 * np.sum(zc**2, axis=0)[None, :]) / a  # RSS0 − RSS1, relative
+        t -= idx.size * np.log1p(-np.minimum(drop, 1 - 1e-12))  # log1p: exact where the drop is tiny
     return t
 
 
@@ -325,7 +339,7 @@ def _step(e: np.ndarray, Z: np.ndarray, Q: np.ndarray, arrangements, exact: bool
             t_max = np.max((E @ Z) ** 2, axis=1) / np.maximum(den, 1e-300)
         else:
             t_max = np.max(_class_lr(E - EQ @ Q.T, Z, classes, E @ Z), axis=1)
-        exceed += np.sum(t_max[:, None] >= t_obs[None, :] * (1 - 1e-10), axis=0)
+        exceed += np.sum(t_max[:, None] >= t_obs[None, :] - 1e-10 * np.abs(t_obs[None, :]), axis=0)
         total += idx.shape[0]
     p = exceed / total if exact else (1.0 + exceed) / (1.0 + n_draws)
     return t_obs, proj, p
@@ -354,7 +368,7 @@ def _select(Xw: np.ndarray, scale: np.ndarray, Q: np.ndarray, e: np.ndarray, arr
         t_obs, proj, p_step = _step(e, Z, Q, arrangements, exact, n_draws, classes)
         r2 = proj**2 / float(e @ e)
         p_step = np.maximum(p_step, p_floor)
-        best = int(np.argmax(np.where(usable, t_obs, -1.0)))
+        best = int(np.argmax(np.where(usable, t_obs, -np.inf)))
         if not usable[best] or p_step[best] > alpha or len(selected) >= steps or n - Q.shape[1] < 3:
             for k, jj in enumerate(remaining):
                 out["p_value"][jj] = p_step[k] if usable[k] else 1.0
@@ -560,20 +574,22 @@ def trace(residual, candidates: pd.DataFrame, seed: int = 0, n_permutations: int
           unit_scheme: str = "exchangeable", time_scheme: str = "block", block_length=None, weights=None,
           studentize: str | None = None, influence: bool = True, cook_threshold: float | None = None,
           influence_by=None, classes=None) -> pd.DataFrame:
-    """Rank candidate explanations of a residual by the share of its variance each explains, with family-wise
-    permutation p-values under a null that respects the dependence between rows.
+    """Rank candidate explanations of a residual by the share of its variance each explains (by a likelihood
+    ratio where rows of several classes have their own variances), with family-wise permutation p-values under
+    a null that respects the dependence between rows.
 
     Method: forward stepwise selection, each step a max-statistic permutation test (Westfall & Young 1993) on
     the residual of the model so far (Freedman & Lane 1983): every remaining candidate is orthogonalised
     against the base model and the selected ones, its statistic is the partial R² of the current residual on
     it, and the null distribution of the *largest* statistic comes from rearranging the current residual by
     the `null` scheme; the best candidate enters if its p-value ≤ `alpha`. With `classes` (rows of a few kinds,
-    each with its own variance: the gauge types), the statistic is the likelihood ratio of the normal model with
-    one variance per class, Σ_c n_c log(RSS0_c / RSS1_c), at the weighted fit: an effect in one class inflates
-    that class's variance, so on studentised rows its partial R² cannot exceed the class's share of the rows,
-    while the likelihood ratio −n_c log(1 − R²_c) grows with the share R²_c it explains within the class. With
-    one class the two are monotone in each other (the same ranks and p-values). p-values are monotone over the
-    steps, and the first step is a level-`alpha` test of "no candidate explains anything" (exact for
+    each with its own variance: the gauge types), the statistic is twice the log likelihood ratio of the normal
+    model with one variance per class, Σ_c n_c log(RSS0_c / RSS1_c), at the weighted fit: an effect in one class
+    inflates that class's variance, so on rows studentised by class its partial R² stays near or below the
+    class's share of the rows (at most that share where the base model holds the class means), while the ratio
+    (about −n_c log(1 − R²_c) for a candidate on class c alone) grows with the share R²_c it explains within the
+    class. With one class the two are monotone in each other (the same ranks and p-values). p-values are
+    monotone over the steps, and the first step is a level-`alpha` test of "no candidate explains anything" (exact for
     exchangeable rows and rotations, approximate for blocks). A near-copy of a selected candidate is credited
     only with what is left beyond it.
 
@@ -606,9 +622,10 @@ def trace(residual, candidates: pd.DataFrame, seed: int = 0, n_permutations: int
         between groups is not tested: ``attrs['between_group_share']``); schemes act within groups.
     order, units, time : position along the line or lap, unit label, time, as the scheme needs.
     weights : inverse variance per row (weighted least squares; the studentised residual is rearranged);
-        ``studentize='groups'`` weights each group by 1 / its residual variance instead.
-    classes : per-row class with its own variance (the class likelihood-ratio statistic above; give the
-        classes' inverse variances as `weights` too); each class needs at least 3 rows.
+        ``studentize='groups'`` (or ``'classes'``) weights each group (class) by 1 / its residual variance
+        instead.
+    classes : per-row class with its own variance (the class likelihood-ratio statistic above), with `weights`
+        (the classes' inverse variances) or ``studentize='classes'``; each class needs at least 3 rows.
     influence : leverage and Cook's distance of the selected model (of the base and the first-ranked
         candidate when nothing is selected), per row or per `influence_by` group (``attrs['influence']``);
         rows above `cook_threshold` (default 4/n, or 4/groups) are dropped for a second trace

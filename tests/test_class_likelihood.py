@@ -1,9 +1,10 @@
 """`trace`'s class likelihood ratio (``classes=``): rows of a few kinds, each with its own variance (the gauge
 types of a strain reading). Checked against a least-squares fit done here (the statistic is
 Σ_c n_c log(RSS0_c / RSS1_c) of the weighted fit, for the rows and for every rearrangement of them), against the
-closed form −n log(1 − R²) with one class (so the same ranks and p-values as the partial R²), against the cap it exists to lift (on studentised rows a candidate on
-one class explains at most that class's share), and for its level against the binomial distribution of false
-positives on readings with a hidden station value and gauge types of unequal spread."""
+closed form −n log(1 − R²) with one class (so the same ranks and p-values as the partial R²), against the cap it
+exists to lift (on rows studentised about the class means a candidate on one class explains at most that class's
+share), and for its level against the binomial distribution of false positives on readings with a hidden station
+value and gauge types of unequal spread."""
 
 import itertools
 
@@ -12,6 +13,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
+from wlppm.study.tracing_plan import class_weights
 from wlppm.validation import trace
 
 SD = {"a": 1.0, "b": 3.0, "c": 8.0}
@@ -24,8 +26,7 @@ def _readings(n_stations=16):
 
 
 def _class_weights(y, gauge):
-    dev = y - pd.Series(y).groupby(gauge).transform("mean").to_numpy()
-    return 1.0 / pd.Series(dev**2).groupby(gauge).transform("mean").to_numpy()
+    return class_weights(pd.Series(y), gauge).to_numpy()
 
 
 def _wls_lr(y, x, w, gauge, base=None):

@@ -122,12 +122,12 @@ class NullScheme:
     the first so many positions of every line along ``order`` are left out of the trace (a start-up regime
     with its own noise, such as bedding-in; said in the null's description); ``weighting``:
     ``"none"``, ``"by:<level>"`` (each row weighted by 1 / the residual variance of its class about the class
-    mean: studentised rows) ; ``demean``: index levels whose cells the residual and candidates are centred in
-    (two-way panel: what is common to a wheel path at an epoch is not tested); ``holdout``: how rows are grouped
+    mean: studentised rows), ``"classes:<level>"`` (studentised so, and each class with its own variance in the
+    statistic: the likelihood ratio with one variance per class instead of the partial R², `classes`);
+    ``demean``: index levels whose cells the residual and candidates are centred in (two-way panel: what is
+    common to a wheel path at an epoch is not tested); ``holdout``: how rows are grouped
     so that no group is in both the fit and the score of a correction (``segment`` = contiguous segments of
-    each lap, ``level:<a>+<b>`` = one group per value of those levels); ``classes``: an index level whose
-    classes have their own variance (the gauge types), judged by the likelihood ratio with one variance per
-    class instead of the partial R² (`wlppm.validation.trace`'s ``classes``); ``why``: the reason, in words."""
+    each lap, ``level:<a>+<b>`` = one group per value of those levels); ``why``: the reason, in words."""
 
     scheme: str
     order: str | None
@@ -140,7 +140,12 @@ class NullScheme:
     demean: tuple | None = None
     time_scheme: str = "block"
     skip_first: int = 0
-    classes: str | None = None
+
+    @property
+    def classes(self) -> str | None:
+        """The index level whose classes have their own variance (``weighting="classes:<level>"``), or None;
+        `wlppm.validation.trace`'s ``classes``."""
+        return self.weighting.partition(":")[2] if self.weighting.startswith("classes:") else None
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -194,11 +199,11 @@ NULL_SCHEMES = {
         "station is tested against the stations (as many independent values as stations), an effect on one "
         "gauge type against the shuffles within stations, which the hidden station value does not touch. The "
         "gauge types differ in spread, so each reading is studentised by its gauge type's residual variance "
-        "about the type's mean (weighted least squares), and a candidate is judged by the likelihood ratio with one "
-        "variance per gauge type: an effect on one type inflates that type's spread, so its partial R² on the "
-        "studentised readings would stay near the type's share of them, however strong; a bias of one gauge type (its indicator) "
-        "is a candidate like any other, tested against the shuffles within stations",
-        units=("wheel_path", "station"), weighting="by:gauge", classes="gauge"),
+        "about the type's mean (weighted least squares), and a candidate is judged by the likelihood ratio with "
+        "one variance per gauge type: an effect on one type inflates that type's spread, so its partial R² on the "
+        "studentised readings would stay near the type's share of them, however strong; a bias of one gauge type "
+        "(its indicator) is a candidate like any other, tested against the shuffles within stations",
+        units=("wheel_path", "station"), weighting="classes:gauge"),
     "suspension_deflection": NullScheme("phase", "distance_m", "segment", _PROFILE_LAP),
     "profile_change": NullScheme("phase", "distance_m", "segment", _PROFILE_LAP),
     "rut_depth_panel": NullScheme("panel", "station", "segment", _PANEL, units=("wheel_path", "station"),
@@ -232,12 +237,10 @@ def trace_keywords(scheme: NullScheme, index: pd.Index, residual: pd.Series) -> 
         kw["time"] = pd.Series(_level(index, scheme.time), index=index)
         kw["unit_scheme"] = scheme.unit_scheme
         kw["time_scheme"] = scheme.time_scheme
-    if scheme.weighting.startswith("by:"):
-        kw["weights"] = class_weights(residual, _level(index, scheme.weighting[3:]))
+    level = scheme.weighting.partition(":")[2]
+    if level:
+        kw["weights"] = class_weights(residual, _level(index, level))
     if scheme.classes is not None:
-        if scheme.weighting != f"by:{scheme.classes}":
-            raise ValueError(f"NullScheme: classes={scheme.classes!r} needs weighting='by:{scheme.classes}' (rows "
-                             "of unequal spread are not exchangeable across classes)")
         kw["classes"] = pd.Series(_level(index, scheme.classes), index=index)
     return kw
 

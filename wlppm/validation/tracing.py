@@ -232,7 +232,7 @@ def _weights(r: _Rows, studentize) -> str:
                              "rows of unequal spread are not exchangeable across classes, which the null needs")
         return "unweighted"
     if studentize == "classes" and classes is not None:
-        codes = pd.factorize(classes.loc[r.labels].to_numpy())[0]
+        codes = _class_codes(r)[0]
     elif studentize == "groups" and r.aligned.get("groups") is not None:
         codes = r.codes
     else:
@@ -676,12 +676,16 @@ def _setup(residual, candidates, scheme: str, max_missing: float, studentize, pe
     return r, weighting
 
 
+def _class_codes(r: _Rows):
+    """Codes and levels of `classes` on the rows used."""
+    return pd.factorize(r.aligned["classes"].loc[r.labels].to_numpy())
+
+
 def _classes(r: _Rows) -> list | None:
     """Row indices of each class of `classes` on the rows used (None without classes)."""
-    c = r.aligned.get("classes")
-    if c is None:
+    if r.aligned.get("classes") is None:
         return None
-    codes, levels = pd.factorize(c.loc[r.labels].to_numpy())
+    codes, levels = _class_codes(r)
     counts = np.bincount(codes, minlength=len(levels))
     if counts.min() < 3:
         raise ValueError(f"classes: every class needs at least 3 rows used; {levels[counts.argmin()]!r} has "

@@ -5,7 +5,7 @@ Clopper-Pearson intervals against the issue's thresholds, the rates per kind, an
 
     PYTHONPATH=. python benchmarks/blind_rates.py [--seeds 40] [--bases 8] [--none-seeds 40]
                                                   [--damage-seeds 0] [--permutations 999] [--csv out.csv]
-                                                  [--oracle] [--snr 1] [--kinds a,b]
+                                                  [--oracle] [--close] [--snr 1] [--kinds a,b]
 
 ``--bases B``: the effect and decoy folders of seed s are made from the no-effect folder of seed s mod B (each
 no-effect folder with strain gauges costs a back-calculation); 0 = every seed its own. The no-effect trials
@@ -17,6 +17,9 @@ The table is printed twice: judged on each observable's own p-values, and on the
 observables traced (Bonferroni, the trace's ``p_value_all_observables``). ``--oracle``: each effect folder is also
 traced by a trace told the truth (`blind.oracle_trace`: the planted effect as its only candidate, or only the
 candidates carrying the carrier), and the hits of the trace are printed per kind beside those of the two told traces.
+``--close``: each effect and decoy folder is also closed as ``residuals --close`` closes it (`blind.close_score`), and
+the held-out cut is printed per kind beside the cut that removing the planted effect itself gives (on average
+`blind.expected_planted_cut`: 29 % at a signal-to-noise ratio of 1, so the 30 % asked for needs more than 1.02).
 """
 
 from __future__ import annotations
@@ -46,10 +49,11 @@ def main() -> None:
                          "below the contract's 20 mm, and the folder is refused on loading)")
     ap.add_argument("--csv", default=None, help="write every trial to this CSV")
     ap.add_argument("--oracle", action="store_true", help="also the hits of a trace told the truth")
+    ap.add_argument("--close", action="store_true", help="also the held-out cut of residuals --close")
     args = ap.parse_args()
 
     t0 = time.perf_counter()
-    kw = dict(n_permutations=args.permutations, snr=args.snr, oracle=args.oracle)
+    kw = dict(n_permutations=args.permutations, snr=args.snr, oracle=args.oracle, close=args.close)
     none_tier = args.none_tier or args.tier or "strains"
     kinds = tuple(args.kinds.split(","))
     unknown = sorted(set(kinds) - set(blind.QUICK_KINDS))
@@ -86,6 +90,14 @@ def main() -> None:
                           zip(b[key], b.folders, b[f"{key}_low"], b[f"{key}_high"])]
             print("\nhits over the observables: the trace, and a trace told the carrier or the planted effect:")
             print(b[["kind", "folders", "method", "carrier", "planted"]].to_string(index=False))
+        if args.close:
+            c = blind.close_table(t)
+            c["reach"] = [f"{k}/{n} [{lo:.2f}, {hi:.2f}]" for k, n, lo, hi in
+                          zip(c.reach, c.folders, c.reach_low, c.reach_high)]
+            print(f"\nresiduals --close on the truth's observable: median held-out cut, folders cut by at least "
+                  f"{blind.CLOSE_CUT:.0%}, and the same for removing the planted effect itself:")
+            print(c[["kind", "folders", "corrected", "median_cut", "reach", "median_cut_planted", "reach_planted"]]
+                  .to_string(index=False, float_format=lambda v: f"{v:.3f}"))
         missed = t[(t.kind != "none") & ~t.decoy & ~t.success]
         print("\nmisses (first-ranked candidate, its p, what was named):")
         print(missed[["kind", "carrier", "form", "first_candidate", "first_p", "named"]].to_string(index=False))

@@ -115,6 +115,65 @@ def test_oracle_sees_the_planted_effect_itself(tmp_path):
         assert np.isnan(out["p_planted"]) and np.isnan(out["p_carrier"]) and out["n_carrier"] == 0
 
 
+def test_close_score_against_the_cut_of_removing_the_planted_effect(tmp_path):
+    """`close_score`'s reference is what removing the planted effect leaves: the no-effect base folder's own
+    residual about its wheel-path means, computed here from the base folder (rel 1e-9); on average the closed
+    form 1 − 1/√(1 + s²), 55 % at SNR s = 2, within four standard errors of a mean over 4 folders (a sample
+    correlation between effect and noise over the n stations moves each cut by about s / ((1 + s²)^1.5 √n)).
+    Where the trace names the planted carrier, `residuals --close` removes at least half of what removing the
+    planted effect does; a decoy, where nothing is named, adds nothing."""
+    src = blind.base_folder(7, "thickness", tmp_path / "cache")
+    run = blind.base_run(src)[1]
+    about_paths = lambda r: r - r.groupby(level="wheel_path").transform("mean")
+    rms = lambda r: float(np.sqrt(np.mean(r.to_numpy() ** 2)))
+    base_rms = rms(about_paths(observation(data.load(src), "basecourse_thickness", run)["residual"]))
+    cuts, planted_cuts = [], []
+    for seed in range(4):
+        out = blind.blind_trial(seed, "thickness_station", base_seed=7, snr=2.0, n_permutations=199,
+                                cache_dir=tmp_path / "cache", close=True)
+        folder, _ = blind.write_blind(tmp_path / f"b{seed}", "thickness_station", seed, src, snr=2.0, run=run)
+        blind_rms = rms(about_paths(observation(data.load(folder), "basecourse_thickness", run)["residual"]))
+        assert out["close_cut_planted"] == pytest.approx(1 - base_rms / blind_rms, rel=1e-9)
+        assert out["close_cut"] == pytest.approx(1 - out["close_after"] / out["close_before"], rel=1e-12)
+        planted_cuts.append(out["close_cut_planted"])
+        if out["hit_over_observables"]:
+            cuts.append((out["close_cut"], out["close_cut_planted"]))
+    n_stations = len(observation(data.load(src), "basecourse_thickness", run))
+    spread = 2.0 / (5.0**1.5 * np.sqrt(n_stations)) / np.sqrt(len(planted_cuts))
+    assert np.mean(planted_cuts) == pytest.approx(blind.expected_planted_cut(2.0), abs=4 * spread)
+    assert len(cuts) >= 3 and all(c >= 0.5 * planted for c, planted in cuts), cuts
+    decoy = blind.blind_trial(0, "thickness_decoy", base_seed=7, n_permutations=199, cache_dir=tmp_path / "cache",
+                              close=True)
+    assert not decoy["decoy_named_over_observables"] and decoy["close_family"] == "none"
+    assert decoy["close_after"] == decoy["close_before"] and decoy["close_cut"] == 0.0
+    assert decoy["close_cut_planted"] > 0  # the hidden field is there to remove, but nothing carries it
+
+
+def test_expected_planted_cut_against_simulated_noise():
+    rng = np.random.default_rng(5)
+    noise, effect = rng.normal(size=(2, 200_000))
+    rms = lambda v: float(np.sqrt(np.mean(v**2)))
+    for snr in (0.5, 1.0, 2.0):
+        assert blind.expected_planted_cut(snr) == pytest.approx(1 - rms(noise) / rms(noise + snr * effect), abs=3e-3)
+    assert blind.expected_planted_cut(1.0) < blind.CLOSE_CUT < blind.expected_planted_cut(1.03)
+
+
+def test_close_table_counts_the_folders_that_reach_the_cut():
+    rows = [{"kind": "thickness_station", "decoy": False, "close_cut": c, "close_cut_planted": 0.4,
+             "close_family": f} for c, f in ((0.35, "linear"), (0.1, "hinge"), (0.0, "none"))]
+    rows += [{"kind": "thickness_decoy", "decoy": True, "close_cut": 0.0, "close_cut_planted": 0.3,
+              "close_family": "none"}, {"kind": "none", "decoy": False, "close_cut": np.nan,
+                                        "close_cut_planted": np.nan, "close_family": np.nan}]
+    t = blind.close_table(pd.DataFrame(rows)).set_index("kind")
+    assert list(t.index) == ["thickness_station", "all", "decoys"]
+    assert t.loc["all", ["folders", "reach", "reach_planted", "corrected"]].tolist() == [3, 1, 3, 2]
+    assert t.loc["all", "median_cut"] == pytest.approx(0.1)
+    assert (t.loc["all", "reach_low"], t.loc["all", "reach_high"]) == blind.clopper_pearson(1, 3)
+    assert t.loc["decoys", ["folders", "reach", "reach_planted"]].tolist() == [1, 0, 1]
+    with pytest.raises(ValueError, match="close=True"):
+        blind.close_table(pd.DataFrame(rows).drop(columns="close_cut"))
+
+
 def test_oracle_table_counts_the_told_hits_per_kind():
     rows = [{"kind": "strain_station", "decoy": False, "success_over_observables": i < 1,
              "oracle_carrier_hit": i < 2, "oracle_planted_hit": i < 3} for i in range(4)]

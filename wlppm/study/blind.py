@@ -42,7 +42,9 @@ needs (its `tier`) unless `blind_trial` is given ``tier="damage"``: then every o
 traced, and a false report in any of them counts as a wrong cause.
 
 Issue 10's thresholds (`THRESHOLDS`): hit without a wrong cause in ≥ 90 % of effect folders, a decoy named in
-≤ 5 %, no-effect folders clean in ≥ 95 % (counted over every observable). All data here is synthetic: a hit is a
+≤ 5 %, no-effect folders clean in ≥ 95 % (counted over every observable). The second half of the loop is judged by
+`close_score`: the held-out cut of ``residuals --close`` on the truth's observable (issue 10 asks for
+`CLOSE_CUT`), beside the cut of removing the planted effect itself. All data here is synthetic: a hit is a
 recovery check (the traced carrier against the planted one), never agreement with a measurement.
 """
 
@@ -61,7 +63,7 @@ from scipy import stats
 from wlppm import data, synthetic
 from wlppm.study import tracing_plan
 from wlppm.study.observables import OBSERVABLE_FILES, nominal_run, observable_builder, observation
-from wlppm.study.residuals import residual_reports
+from wlppm.study.residuals import about_base, close_traced_correction, residual_reports
 
 #: significance level of every score (issue 10: "with p < 0.01")
 LEVEL = 0.01
@@ -575,9 +577,41 @@ def oracle_trace(d, truth: dict, run=None, *, seed: int = 0, n_permutations: int
     return out
 
 
+#: the held-out cut of `residuals --close` that issue 10 asks for on folders with an effect
+CLOSE_CUT = 0.30
+
+
+def expected_planted_cut(snr: float) -> float:
+    """The cut of removing an effect of standard deviation `snr` σ from noise σ independent of it, on average:
+    √(1 + snr²) σ of error becomes σ, a cut of 1 − 1/√(1 + snr²): 29 % at snr 1, and `CLOSE_CUT` needs
+    snr > 1.02."""
+    return 1.0 - 1.0 / float(np.sqrt(1.0 + snr**2))
+
+
+def close_score(d, truth: dict, reports: dict, run, *, seed: int = 0) -> dict:
+    """`residuals --close` on the observable of blind folder `d`'s truth, as the command closes it (the causes
+    significant over the observables of `reports`, at `LEVEL`): the held-out RMSE before and after
+    (``close_before``, ``close_after``, about the trace's base model), the cut 1 − after/before
+    (``close_cut``), and beside it the cut that removing the planted effect itself would give on the same rows
+    about the same base (``close_cut_planted``: what any correction could reach, read from the truth; on average
+    `expected_planted_cut`). Empty for a folder without a traced truth observable."""
+    obs = truth.get("observable")
+    if not obs or "skipped" in reports.get(obs, {"skipped": ""}):
+        return {}
+    rep = reports[obs]
+    rec, cor, _ = close_traced_correction(d, obs, run, report=rep, alpha=LEVEL, seed=seed)
+    y = about_base(rep["traced"]["residual"], rep)
+    planted = about_base(planted_effect(d, truth, run), rep)
+    rmse = lambda v: float(np.sqrt(np.nanmean(np.square(v.to_numpy(float)))))
+    return {"close_before": rec.before, "close_after": rec.after, "close_cut": 1.0 - rec.after / rec.before,
+            "close_cut_planted": 1.0 - rmse(y - planted) / rmse(y),
+            "close_family": "none" if cor is None else cor.family}
+
+
 def blind_trial(seed: int, kind: str, *, base_seed: int | None = None, snr: float = 1.0,
                 n_permutations: int = 999, workdir=None, cache_dir=None, observables=None,
-                none_tier: str = "strains", tier: str | None = None, oracle: bool = False) -> dict:
+                none_tier: str = "strains", tier: str | None = None, oracle: bool = False,
+                close: bool = False) -> dict:
     """One blind trial: a blind folder of `kind` drawn by `seed` (its no-effect folder made with `base_seed`,
     default `seed`), traced by `residual_reports` (every observable the folder has, unless `observables`;
     ``n_permutations``: 999 by default, so p-values near 0.01 are resolved: with 199 draws p < 0.01 needs the
@@ -589,6 +623,7 @@ def blind_trial(seed: int, kind: str, *, base_seed: int | None = None, snr: floa
     full folder, every observable traced, as ``synthesize --effect none`` writes it).
     ``oracle``: also the yardsticks of `oracle_trace`, as ``oracle_<field>``, and whether each would pass the
     correction over the observables (``oracle_planted_hit``, ``oracle_carrier_hit``: m p < `LEVEL`).
+    ``close``: also `close_score` (``residuals --close`` on the truth's observable, beside the planted cut).
     Returns the truth's kind, observable, carrier and form, the `score` fields judged on each observable's own
     p-values, and the same fields suffixed ``_over_observables`` judged on the correction over the observables
     traced (`SCORES`)."""
@@ -604,7 +639,7 @@ def blind_trial(seed: int, kind: str, *, base_seed: int | None = None, snr: floa
     reports = residual_reports(d, run, observables=observables, seed=int(seed), n_permutations=n_permutations,
                                alpha=LEVEL)
     truth = read_truth(folder)  # only after the trace
-    out = {"seed": int(seed), "kind": kind, "observable": truth["observable"], "decoy": truth["decoy"],
+    out = {"seed": int(seed), "kind": kind, "snr": snr, "observable": truth["observable"], "decoy": truth["decoy"],
            "carrier": " × ".join(truth["carrier"]) or "–", "form": truth["form"],
            "n_observables": sum("skipped" not in r for r in reports.values())}
     out.update(score(reports, truth))
@@ -615,6 +650,8 @@ def blind_trial(seed: int, kind: str, *, base_seed: int | None = None, snr: floa
         out.update({f"oracle_{k}": v for k, v in told.items()})
         for k in ("planted", "carrier"):
             out[f"oracle_{k}_hit"] = bool(out["n_observables"] * told[f"p_{k}"] < LEVEL)
+    if close:
+        out.update(close_score(d, truth, reports, run, seed=int(seed)))
     if workdir is None:
         shutil.rmtree(work, ignore_errors=True)
     return out
@@ -666,6 +703,29 @@ def oracle_table(trials: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame
         row["price_form"] = int((hits["planted"] & ~hits["carrier"]).sum())
         row["price_carrier"] = int((hits["carrier"] & ~hits["method"]).sum())
         rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def close_table(trials: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame:
+    """Per kind of effect and over all (trials of `blind_trials` with ``close=True``; decoys apart, under
+    ``"decoys"``): the median held-out cut of ``residuals --close`` and of removing the planted effect
+    (`close_score`), and how many folders reach issue 10's `CLOSE_CUT`, with the exact binomial interval of
+    the method's rate, beside how many the planted effect itself would bring there."""
+    if "close_cut" not in trials.columns:
+        raise ValueError("close_table: expected the trials of blind_trials(..., close=True) (no close_cut column)")
+    with_cut = trials[trials.close_cut.notna()]
+    effect = with_cut[~with_cut.decoy.astype(bool)]
+    rows = []
+    for kind, sub in [*effect.groupby("kind"), ("all", effect), ("decoys", with_cut[with_cut.decoy.astype(bool)])]:
+        if not len(sub):
+            continue
+        k = int((sub.close_cut >= CLOSE_CUT).sum())
+        lo, hi = clopper_pearson(k, len(sub), confidence)
+        rows.append({"kind": kind, "folders": len(sub), "median_cut": float(sub.close_cut.median()),
+                     "median_cut_planted": float(sub.close_cut_planted.median()), "reach": k,
+                     "reach_rate": k / len(sub), "reach_low": lo, "reach_high": hi,
+                     "reach_planted": int((sub.close_cut_planted >= CLOSE_CUT).sum()),
+                     "corrected": int((sub.close_family != "none").sum())})
     return pd.DataFrame(rows)
 
 

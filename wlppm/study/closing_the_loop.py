@@ -464,17 +464,38 @@ def cached_reports(d, run, **kwargs) -> dict:
 def book_trials(n_seeds: int, n_none: int, mystery_seed: int) -> tuple[pd.DataFrame, float]:
     """The chapter's blind trials (`blind.blind_trials`): `n_seeds` seeds of every quick kind made from the
     mystery's twin (`mystery_seed`, its strains tier) and `n_none` no-effect folders of the suspension tier
-    (seeds 100, 101, ...); and the seconds they took when computed. Kept like `cached_reports` (the same trials)."""
+    (seeds 100, 101, ...), with the yardsticks (`blind.oracle_trace`) and the held-out cuts (`blind.close_score`) of
+    the effect and decoy folders; and the seconds they took when computed. Kept like `cached_reports`."""
     def compute():
         t0 = time.perf_counter()
         trials = pd.concat([
             blind.blind_trials(range(n_seeds), blind.QUICK_KINDS, none_seeds=[mystery_seed], bases=[mystery_seed],
-                               oracle=True),
+                               oracle=True, close=True),
             blind.blind_trials([], none_seeds=range(100, 100 + n_none), none_tier="suspension")], ignore_index=True)
         return trials, time.perf_counter() - t0
 
-    return cache.cached("blind_trials", (int(n_seeds), int(n_none), int(mystery_seed), "oracle"), compute,
+    return cache.cached("blind_trials", (int(n_seeds), int(n_none), int(mystery_seed), "oracle", "close"), compute,
                         cache.cache_dir("closing_the_loop"))
+
+
+def close_cut_table(trials: pd.DataFrame):
+    """`blind.close_table` as a page table: per kind, the held-out cut of ``residuals --close`` on the truth's
+    observable beside the cut of removing the planted effect itself."""
+    t = blind.close_table(trials)
+    t["kind"] = t["kind"].str.replace("_", " ")
+    t["reach"] = [f"{k}/{n} ({lo:.0%} to {hi:.0%})" for k, n, lo, hi in
+                  zip(t.reach, t.folders, t.reach_low, t.reach_high)]
+    t["reach_planted"] = [f"{k}/{n}" for k, n in zip(t.reach_planted, t.folders)]
+    for col in ("median_cut", "median_cut_planted"):
+        t[col] = [f"{v:.0%}" for v in t[col]]
+    need = f"{100 * blind.CLOSE_CUT:.0f} %"
+    return report.table(t, {"kind": "kind", "folders": "folders", "corrected": "corrected",
+                            "median_cut": "median cut", "reach": f"cut by {need} or more",
+                            "median_cut_planted": "median cut, planted effect removed",
+                            "reach_planted": f"planted effect removed: {need} or more"},
+                        caption="Held-out error removed by residuals --close on the observable of each folder's "
+                                "effect, the cut 1 − after/before (95 % Clopper–Pearson interval), beside the cut "
+                                "of removing the planted effect itself; synthetic folders, a recovery check")
 
 
 def yardstick_table(trials: pd.DataFrame):

@@ -223,14 +223,7 @@ def close_traced_correction(d, observable: str, run=None, candidates=None, *, re
     if missing:
         raise ValueError(f"close_traced: {missing} are not candidates of {observable!r}")
     scheme = NULL_SCHEMES.get(observable)
-    y = traced["residual"]
-    if scheme is not None and scheme.demean:
-        base = y * 0.0
-    elif rep["null"] != "exchangeable":
-        base = y.groupby(level="wheel_path").transform("mean")
-    else:
-        base = y * 0.0 + y.mean()
-    y = y - base
+    y = about_base(traced["residual"], rep)
     groups = plan.holdout_groups(scheme, traced.index) if scheme is not None else np.arange(len(y))
     rmse = float(np.sqrt(np.nanmean(y.to_numpy() ** 2)))
     unit = rep["unit"]
@@ -242,6 +235,19 @@ def close_traced_correction(d, observable: str, run=None, candidates=None, *, re
     fam = tuple(f for f in (families or FAMILIES) if f != "constant")  # the base model already has the means
     cor = fit_correction(y, traced[candidates], groups, families=fam, n_folds=n_folds, n_boot=n_boot, seed=seed)
     return cor.as_loop_closure("residuals", observable, unit), cor, rep
+
+
+def about_base(values: pd.Series, report: dict) -> pd.Series:
+    """`values` on the rows of `report`'s trace, about the base model the trace and `close_traced` use: centred
+    in the cells its scheme centres in (a two-way panel), else less each wheel path's mean (less the mean under
+    the exchangeable null): the part of the residual a correction is fitted to, or of an effect it could remove."""
+    levels = (report.get("scheme") or {}).get("demean")
+    v = values.reindex(report["traced"].index)
+    if levels:
+        return plan.demean(v, levels)  # idempotent: the traced residual was centred so already
+    if report["null"] != "exchangeable":
+        return v - v.groupby(level="wheel_path").transform("mean")
+    return v - v.mean()
 
 
 def overview(reports: dict) -> pd.DataFrame:

@@ -19,7 +19,8 @@ traced by a trace told the truth (`blind.oracle_trace`: the planted effect as it
 candidates carrying the carrier), and the hits of the trace are printed per kind beside those of the two told traces.
 ``--close``: each effect and decoy folder is also closed as ``residuals --close`` closes it (`blind.close_score`), and
 the held-out cut is printed per kind beside the cut that removing the planted effect itself gives (on average
-`blind.expected_planted_cut`: 29 % at a signal-to-noise ratio of 1, so the 30 % asked for needs more than 1.02).
+about `blind.expected_planted_cut`: 29 % at a signal-to-noise ratio of 1, so the 30 % asked for needs more than
+1.02). The folders are closed as ``residuals DIR --close --alpha 0.01`` closes them (at ``--permutations``).
 """
 
 from __future__ import annotations

@@ -134,7 +134,6 @@ def test_close_score_against_the_cut_of_removing_the_planted_effect(tmp_path):
         folder, _ = blind.write_blind(tmp_path / f"b{seed}", "thickness_station", seed, src, snr=2.0, run=run)
         blind_rms = rms(about_paths(observation(data.load(folder), "basecourse_thickness", run)["residual"]))
         assert out["close_cut_planted"] == pytest.approx(1 - base_rms / blind_rms, rel=1e-9)
-        assert out["close_cut"] == pytest.approx(1 - out["close_after"] / out["close_before"], rel=1e-12)
         planted_cuts.append(out["close_cut_planted"])
         if out["hit_over_observables"]:
             cuts.append((out["close_cut"], out["close_cut_planted"]))

@@ -78,3 +78,31 @@ def test_close_effect_loop_closes_an_unknown_effect_generically(tmp_path, none_d
     d = data.load(_planted(none_dir, tmp_path / "f", "threshold"))
     rec = loops.close_effect_loop(d, "an effect nobody declared", observable=OBS, n_permutations=199)
     assert rec.observable == OBS and rec.after < rec.before and rec.form
+
+
+def test_about_base_is_the_base_model_of_each_scheme():
+    """`about_base` against group means computed here, row by row: a panel traced under its documented scheme
+    centred in each wheel path x epoch; a panel traced under an older null, and a rotation, less each wheel
+    path's mean; the exchangeable null less the mean; rows the trace left out dropped."""
+    index = pd.MultiIndex.from_product([["inner", "outer"], [0, 10, 20], [1, 2, 3, 4]],
+                                       names=["wheel_path", "cycles", "station"])
+    rng = np.random.default_rng(3)
+    v = pd.Series(rng.normal(size=len(index)) + np.repeat([0.0, 5.0], 12), index=index)
+    traced = pd.DataFrame(index=index[index.get_level_values("station") > 1])  # station 1: left out
+    rep = lambda scheme, null: {"scheme": scheme, "null": null, "traced": traced}
+    keep = v.loc[traced.index]
+
+    def less_means(levels):
+        out = keep.copy()
+        for key in {tuple(k[index.names.index(l)] for l in levels) for k in keep.index}:
+            rows = [i for i, k in enumerate(keep.index) if tuple(k[index.names.index(l)] for l in levels) == key]
+            out.iloc[rows] = keep.iloc[rows] - keep.iloc[rows].mean()
+        return out
+
+    panel = rep({"demean": ("wheel_path", "cycles")}, "panel")
+    np.testing.assert_allclose(residuals.about_base(v, panel), less_means(["wheel_path", "cycles"]), atol=1e-12)
+    np.testing.assert_allclose(residuals.about_base(residuals.about_base(v, panel), panel),
+                               residuals.about_base(v, panel), atol=1e-12)
+    for report in (rep(None, "lap"), rep({"demean": None}, "rotation")):
+        np.testing.assert_allclose(residuals.about_base(v, report), less_means(["wheel_path"]), atol=1e-12)
+    np.testing.assert_allclose(residuals.about_base(v, rep(None, "exchangeable")), keep - keep.mean(), atol=1e-12)

@@ -584,7 +584,8 @@ CLOSE_CUT = 0.30
 def expected_planted_cut(snr: float) -> float:
     """The cut of removing an effect of standard deviation `snr` σ from noise σ independent of it, on average:
     √(1 + snr²) σ of error becomes σ, a cut of 1 − 1/√(1 + snr²): 29 % at snr 1, and `CLOSE_CUT` needs
-    snr > 1.02."""
+    snr > 1.02. On a blind folder only about so: `noise_sd` is taken over all the observable's rows, the cut about
+    the trace's base model (the wheel paths' means) and without the rows a trace leaves out."""
     return 1.0 - 1.0 / float(np.sqrt(1.0 + snr**2))
 
 
@@ -593,7 +594,8 @@ def close_score(d, truth: dict, reports: dict, run, *, seed: int = 0) -> dict:
     significant over the observables of `reports`, at `LEVEL`): the held-out RMSE before and after
     (``close_before``, ``close_after``, about the trace's base model), the cut 1 − after/before
     (``close_cut``), and beside it the cut that removing the planted effect itself would give on the same rows
-    about the same base (``close_cut_planted``: what any correction could reach, read from the truth; on average
+    about the same base, on the rows the correction used (``close_cut_planted``: a reference read from the truth,
+    not a ceiling, since a correction may also explain some of the model's own error; on average about
     `expected_planted_cut`). Empty for a folder without a traced truth observable."""
     obs = truth.get("observable")
     if not obs or "skipped" in reports.get(obs, {"skipped": ""}):
@@ -602,9 +604,12 @@ def close_score(d, truth: dict, reports: dict, run, *, seed: int = 0) -> dict:
     rec, cor, _ = close_traced_correction(d, obs, run, report=rep, alpha=LEVEL, seed=seed)
     y = about_base(rep["traced"]["residual"], rep)
     planted = about_base(planted_effect(d, truth, run), rep)
-    rmse = lambda v: float(np.sqrt(np.nanmean(np.square(v.to_numpy(float)))))
+    rows = y.notna() & planted.notna()
+    if cor is not None:  # the correction leaves out rows where one of its candidates is missing
+        rows &= rep["traced"][list(cor.candidates)].notna().all(axis=1)
+    rms = lambda v: float(np.sqrt(np.mean(np.square(v[rows].to_numpy(float)))))
     return {"close_before": rec.before, "close_after": rec.after, "close_cut": 1.0 - rec.after / rec.before,
-            "close_cut_planted": 1.0 - rmse(y - planted) / rmse(y),
+            "close_cut_planted": 1.0 - rms(y - planted) / rms(y),
             "close_family": "none" if cor is None else cor.family}
 
 

@@ -238,9 +238,11 @@ def close_traced_correction(d, observable: str, run=None, candidates=None, *, re
 
 
 def about_base(values: pd.Series, report: dict) -> pd.Series:
-    """`values` on the rows of `report`'s trace, about the base model the trace and `close_traced` use: centred
-    in the cells its scheme centres in (a two-way panel), else less each wheel path's mean (less the mean under
-    the exchangeable null): the part of the residual a correction is fitted to, or of an effect it could remove."""
+    """`values` on the rows of `report`'s trace, about the base model that trace used, which `close_traced`
+    corrects from: centred in the cells its documented scheme centres in (a two-way panel), else less each wheel
+    path's mean (less the mean under the exchangeable null): the part of the residual a correction is fitted to,
+    or of an effect it could remove. A panel traced under one of the older `NULLS` was not centred, so it is
+    taken about its wheel paths' means as that trace's base model was."""
     levels = (report.get("scheme") or {}).get("demean")
     v = values.reindex(report["traced"].index)
     if levels:

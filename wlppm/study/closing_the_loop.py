@@ -488,14 +488,15 @@ def close_cut_table(trials: pd.DataFrame):
     t["reach_planted"] = [f"{k}/{n}" for k, n in zip(t.reach_planted, t.folders)]
     for col in ("median_cut", "median_cut_planted"):
         t[col] = [f"{v:.0%}" for v in t[col]]
-    need = f"{100 * blind.CLOSE_CUT:.0f} %"
+    need = f"≥ {100 * blind.CLOSE_CUT:.0f} %"
     return report.table(t, {"kind": "kind", "folders": "folders", "corrected": "corrected",
-                            "median_cut": "median cut", "reach": f"cut by {need} or more",
-                            "median_cut_planted": "median cut, planted effect removed",
-                            "reach_planted": f"planted effect removed: {need} or more"},
-                        caption="Held-out error removed by residuals --close on the observable of each folder's "
-                                "effect, the cut 1 − after/before (95 % Clopper–Pearson interval), beside the cut "
-                                "of removing the planted effect itself; synthetic folders, a recovery check")
+                            "median_cut": "median cut", "reach": f"cut {need}",
+                            "median_cut_planted": "planted: median cut", "reach_planted": f"planted: cut {need}"},
+                        caption="Held-out RMS error removed by residuals --close on the observable of each "
+                                "folder's effect (the cut, 1 − after/before; a folder without a correction cut by "
+                                "0), with the 95 % Clopper–Pearson interval of the share cut by 30 % or more, "
+                                "beside the cut of removing the planted effect itself; synthetic folders, a "
+                                "recovery check")
 
 
 def yardstick_table(trials: pd.DataFrame):

@@ -130,9 +130,9 @@ def test_close_score_against_the_cut_of_removing_the_planted_effect(tmp_path):
     cuts, planted_cuts = [], []
     for seed in range(4):
         out = blind.blind_trial(seed, "thickness_station", base_seed=7, snr=2.0, n_permutations=199,
-                                cache_dir=tmp_path / "cache", close=True)
-        folder, _ = blind.write_blind(tmp_path / f"b{seed}", "thickness_station", seed, src, snr=2.0, run=run)
-        blind_rms = rms(about_paths(observation(data.load(folder), "basecourse_thickness", run)["residual"]))
+                                cache_dir=tmp_path / "cache", workdir=tmp_path, close=True)
+        folder = data.load(tmp_path / f"thickness_station-{seed}")  # the trial's folder, kept by workdir
+        blind_rms = rms(about_paths(observation(folder, "basecourse_thickness", run)["residual"]))
         assert out["close_cut_planted"] == pytest.approx(1 - base_rms / blind_rms, rel=1e-9)
         planted_cuts.append(out["close_cut_planted"])
         if out["hit_over_observables"]:

@@ -494,9 +494,9 @@ def close_cut_table(trials: pd.DataFrame):
                             "median_cut_planted": "planted: median cut", "reach_planted": f"planted: cut {need}"},
                         caption="Held-out RMS error removed by residuals --close on the observable of each "
                                 "folder's effect (the cut, 1 − after/before; a folder without a correction cut by "
-                                "0), with the 95 % Clopper–Pearson interval of the share cut by 30 % or more, "
-                                "beside the cut of removing the planted effect itself; synthetic folders, a "
-                                "recovery check")
+                                f"0), with the 95 % Clopper–Pearson interval of the share cut by {need}, beside "
+                                "the cut of removing the planted effect itself; synthetic folders, a recovery "
+                                "check")
 
 
 def yardstick_table(trials: pd.DataFrame):

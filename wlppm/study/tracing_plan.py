@@ -36,14 +36,14 @@ readings, without those shapes, the trace found it in 0/20 at every SNR and the 
 effect on one type inflates that type's spread, so its partial R² is capped near the type's share of the readings.
 
 The rut and profile kinds on whole-life folders (``--seeds 0 --none-seeds 0 --damage-seeds 20 --oracle``: seeds
-2000-2019, eight observables, so the correction multiplies each p by 8), over the observables: the trace passes in 37/60, a trace
-told the carrier in 39/60 and one told the planted effect in 54/60; no wrong cause, a decoy named in 0/40, 20/20
-no-effect folders clean. A form of the initial profile in the profile change passes in 20/20 and a station
-property in the rut depth in 16/20. A form of the interval's mean asphalt temperature in the rut increments
-passes in 1/20 (told the carrier 3/20, told the planted effect 15/20). The temperature is itself a smooth series
-in time, and the increments' null (`NULL_SCHEMES["rut_increment"]`) is built to name nothing for a hidden smooth
-series in time (0/20 such decoys named): a temperature shape is tested against surrogates just as smooth, and a
-dozen shapes of the carrier reach more of them than the one exact curve does.
+2000-2019, eight observables, so the correction multiplies each p by 8), over the observables: the trace passes in
+37/60, a trace told the carrier in 39/60 and one told the planted effect in 54/60; no wrong cause, a decoy named in
+0/40, 20/20 no-effect folders clean. A form of the initial profile in the profile change passes in 20/20 and a
+station property in the rut depth in 16/20. A form of the interval's mean asphalt temperature in the rut increments
+passes in 1/20 (told the carrier 3/20, told the planted effect 15/20). The temperature is itself a smooth series in
+time, and the increments' null (`NULL_SCHEMES["rut_increment"]`) is built to name nothing for a hidden smooth series
+in time (0/20 such decoys named): a temperature shape is tested against surrogates just as smooth, and a dozen
+shapes of the carrier reach more of them than the one exact curve does.
 """
 
 from __future__ import annotations

@@ -31,6 +31,8 @@ html:
 sphinx:
   extra_extensions:
     - sphinx-mathjax-offline
+    # numbers the captioned tables that cells show, as the figures are numbered
+    - wlppm.study.sphinx_tables
   config:
     nb_execution_raise_on_error: true
     nb_execution_show_tb: true

@@ -1,7 +1,8 @@
 """The built book as a reader sees it: every page loads in headless Chromium, shows its figures, renders its
 math (no raw TeX) and shows no error output; and the page rules of issue 13, measured in the DOM at a desktop
 window: no table, code block or figure wider than the text column, every figure numbered and captioned, every
-table a cell shows captioned, no input cell visible unless tagged ``hide-input``.
+table a cell shows captioned, every captioned table numbered, no word of a table cell split across lines, no
+input cell visible unless tagged ``hide-input``.
 
 Builds the whole book (warnings are errors) into a temporary folder. In a full test run the notebooks are not
 executed a second time: the build reads the outputs nbval recorded into a temporary jupyter-cache
@@ -150,11 +151,30 @@ window.addEventListener("load", () => setTimeout(() => {
     if (!(own && own.textContent.trim()) && !(fig && fig.querySelector("figcaption .caption-number")))
       untitled.push(what(t));
   });
-  // two tables of one page captioned alike are told apart by nothing but their position
+  // two tables of one page captioned alike are told apart by nothing but their position; a captioned table is
+  // numbered, as a figure is, so that prose and readers can cite it
   const seen = new Map();
+  const unnumbered = [];
   art.querySelectorAll("table > caption").forEach((c) => {
-    const text = c.textContent.trim().replace(/\s+/g, " ");
+    const number = c.querySelector(".caption-number");
+    const text = c.textContent.replace(number ? number.textContent : "", "").trim().replace(/\s+/g, " ");
     if (text) seen.set(text, (seen.get(text) || 0) + 1);
+    if (text && !number) unnumbered.push(text.slice(0, 80));
+  });
+  // a word or a number of a table cell is not split across two lines (a line breaks at a space, after a hyphen
+  // or a slash, or at a <wbr>, which splits the text node)
+  const broken = [];
+  art.querySelectorAll("table td, table th").forEach((cell) => {
+    const walker = document.createTreeWalker(cell, NodeFilter.SHOW_TEXT);
+    for (let n = walker.nextNode(); n; n = walker.nextNode()) {
+      for (const m of n.data.matchAll(/[^\s\-\/\u2013\u2014]+[\-\/\u2013\u2014]?/g)) {
+        const r = document.createRange();
+        r.setStart(n, m.index);
+        r.setEnd(n, m.index + m[0].length);
+        const tops = new Set([...r.getClientRects()].filter((q) => q.width > 0).map((q) => Math.round(q.top)));
+        if (tops.size > 1) broken.push(m[0] + " in: " + what(cell.closest("table")).slice(0, 60));
+      }
+    }
   });
   const repeated = [...seen].filter(([, k]) => k > 1).map(([text, k]) => `${k} x ${text.slice(0, 100)}`);
   const inputs = [];
@@ -164,7 +184,7 @@ window.addEventListener("load", () => setTimeout(() => {
   });
   const out = document.createElement("pre");
   out.id = "wlppm-measure";
-  out.textContent = JSON.stringify({column, wide, uncaptioned, untitled, repeated, inputs});
+  out.textContent = JSON.stringify({column, wide, uncaptioned, untitled, repeated, unnumbered, broken, inputs});
   document.body.appendChild(out);
 }, 500));
 """
@@ -173,7 +193,8 @@ window.addEventListener("load", () => setTimeout(() => {
 def measure(page: Path, profile: Path) -> dict:
     """The page rules' measurements of `page` in Chromium: the text column's width (px), the elements wider than
     it, the images without a numbered caption, the tables of cell outputs without a caption, the captions that
-    two tables of the page share, the visible input cells."""
+    two tables of the page share, the captions without a number, the words of table cells split across lines,
+    the visible input cells."""
     probe = page.with_name(page.stem + ".measure.html")
     probe.write_text(page.read_text().replace("</body>", f"<script>{MEASURE_JS}</script></body>"))
     run = subprocess.run([CHROMIUM, *FLAGS, WINDOW, f"--user-data-dir={profile}", "--dump-dom", probe.as_uri()],
@@ -198,6 +219,8 @@ def test_page_rules(html, page, tmp_path):
     problems += [f"figure without a numbered caption: {u}" for u in m["uncaptioned"]]
     problems += [f"table without a caption: {u}" for u in m["untitled"]]
     problems += [f"tables captioned alike: {r}" for r in m["repeated"]]
+    problems += [f"table caption without a number: {u}" for u in m["unnumbered"]]
+    problems += [f"a word of a table cell split across lines: {b}" for b in m["broken"]]
     problems += [f"visible input cell (tag it remove-input, or hide-input if the code teaches): {i}"
                  for i in m["inputs"]]
     assert not problems, f"{page}:\n" + "\n".join(problems)
@@ -205,14 +228,23 @@ def test_page_rules(html, page, tmp_path):
 
 def test_page_rules_find_each_fault_of_a_made_page(tmp_path):
     """The rules measured on a page made here with one of each fault, and one table of each kind that is fine:
-    a wide table, a figure without a number, a cell's table without a caption, two tables captioned alike, a
-    visible input cell."""
+    a wide table, a figure without a number, a cell's table without a caption, two tables captioned alike (their
+    numbers aside), a caption without a number, a word of a cell split across lines, a visible input cell."""
     if CHROMIUM is None:
         pytest.skip("Chromium is not installed (apt-get install chromium)")
-    tables = ("<div class='cell_output'><table><caption>Fine</caption><tr><td>1</td></tr></table></div>"
-              "<div class='cell_output'><table><tr><td>no caption</td></tr></table></div>"
-              + "<div class='cell_output'><table><caption>Twice</caption><tr><td>2</td></tr></table></div>" * 2
-              + "<table><caption>Wide</caption><tr><td style='min-width:2000px'>3</td></tr></table>")
+
+    def captioned(k, caption, cell):
+        return (f"<div class='cell_output'><table><caption><span class='caption-number'>Table {k} </span>"
+                f"{caption}</caption><tr><td>{cell}</td></tr></table></div>")
+
+    tables = (captioned(1, "Fine", "a breakable<wbr>identifier")
+              + "<div class='cell_output'><table><tr><td>no caption</td></tr></table></div>"
+              + captioned(2, "Twice", 2) + captioned(3, "Twice", 2)
+              + "<table><caption>Unnumbered</caption><tr><td>4</td></tr></table>"
+              + "<table><caption><span class='caption-number'>Table 4 </span>Narrow</caption><tr>"
+                "<td style='width:40px;overflow-wrap:anywhere'>incomprehensibilities 0.25</td></tr></table>"
+              + "<table><caption><span class='caption-number'>Table 5 </span>Wide</caption><tr>"
+                "<td style='min-width:2000px'>3</td></tr></table>")
     page = tmp_path / "made.html"
     page.write_text("<html><body><main><article class='bd-article' style='width:600px'>"
                     "<figure><img src='data:image/gif;base64,R0lGODlhAQABAAAAACw='></figure>"
@@ -224,6 +256,7 @@ def test_page_rules_find_each_fault_of_a_made_page(tmp_path):
     assert [w["element"].split()[-1] for w in m["wide"]] == ["Wide3"]
     assert len(m["uncaptioned"]) == 1 and [u.split("> ")[1] for u in m["untitled"]] == ["no caption"]
     assert m["repeated"] == ["2 x Twice"] and [i.split("> ")[1] for i in m["inputs"]] == ["x = 1"]
+    assert m["unnumbered"] == ["Unnumbered"] and [b.split(" in: ")[0] for b in m["broken"]] == ["incomprehensibilities"]
 
 
 def test_not_converted_names_real_pages():

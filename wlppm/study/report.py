@@ -3,7 +3,8 @@
 Conventions of every page (enforced by ``tests/test_book_browser.py``):
 
 - tables come from `table`: numbers rounded to `digits` significant figures, columns named in words with units,
-  no index column, missing cells shown as a dash;
+  no index column, missing cells shown as a dash, a caption (the book numbers it: `wlppm.study.sphinx_tables`),
+  cells that break between words only;
 - a loop record is shown by `before_after`, never printed as a dict;
 - a section that needs something the folder may lack starts with `section(d, SECTION)`: it returns True when the
   folder has what the section needs, otherwise it shows an admonition naming what is missing and what the section
@@ -16,7 +17,9 @@ same declarations (`wlppm.study.registry`).
 
 from __future__ import annotations
 
+import hashlib
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Callable, Iterable
 
@@ -25,12 +28,14 @@ import pandas as pd
 
 #: what a missing cell shows
 MISSING = "–"
+#: a power of ten's exponent as the page writes it (10⁻⁴), the same in a table, in glued text and in a caption
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
 # ------------------------------------------------------------------------------------------------- numbers
 def number(x, digits: int = 3) -> str:
     """`x` rounded to `digits` significant figures for a page: thousands separated by a thin space, integers
-    (by type) in full, very large or small values in powers of ten, NaN and None as a dash."""
+    (by type) in full, very large or small values in powers of ten (3.3 × 10⁻⁴), NaN and None as a dash."""
     if x is None or isinstance(x, str):
         return MISSING if x is None else x
     if isinstance(x, (bool, np.bool_)):
@@ -45,10 +50,12 @@ def number(x, digits: int = 3) -> str:
         return MISSING if math.isnan(v) else ("∞" if v > 0 else "−∞")
     if v == 0:
         return "0"
-    exp = math.floor(math.log10(abs(v)))
+    # the exponent of the value as rounded, so that 0.000999 to 2 figures is 0.0010, not 10 × 10⁻⁴
+    rounded = float(f"{v:.{max(digits - 1, 0)}e}")
+    exp = math.floor(math.log10(abs(rounded)))
     if exp >= 7 or exp <= -4:
-        mant = v / 10 ** exp
-        return f"{mant:.{max(digits - 1, 0)}f} × 10^{exp}".replace("-", "−")
+        mant = rounded / 10 ** exp
+        return f"{mant:.{max(digits - 1, 0)}f} × 10{str(exp).translate(_SUPERSCRIPT)}".replace("-", "−")
     decimals = max(digits - 1 - exp, 0)
     text = f"{round(v, decimals):,.{decimals}f}".replace(",", "\u2009")
     return text.replace("-", "−")
@@ -60,7 +67,8 @@ def table(df: pd.DataFrame, columns: dict | None = None, *, digits: int | dict =
 
     ``columns``: ``{column: "name in words (unit)"}``; only these columns are shown, in this order (default: all,
     names with underscores replaced). ``index``: if given, the index is kept as a first column of that name
-    (default: dropped). ``digits``: significant figures, one number or ``{column: digits}``.
+    (default: dropped). ``digits``: significant figures, one number or ``{column: digits}``. A table with a
+    ``caption`` is numbered in the book (`wlppm.study.sphinx_tables`).
     """
     df = df.copy()
     if index is not None:
@@ -77,11 +85,25 @@ def table(df: pd.DataFrame, columns: dict | None = None, *, digits: int | dict =
     fmt = {}
     for src, name in columns.items():
         d = per_col.get(src, digits if isinstance(digits, int) else 3)
-        fmt[name] = lambda x, d=d: number(x, d)
+        fmt[name] = lambda x, d=d: _breakable(x) if isinstance(x, str) else number(x, d)
     styler = shown.style.format(fmt).hide(axis="index")
+    # the element ids are made from the content instead of pandas' random ones, so two builds give the same page
+    styler = styler.set_uuid(hashlib.sha1(f"{caption}\n{shown.to_csv()}".encode()).hexdigest()[:10])
     if caption:
         styler = styler.set_caption(caption)
     return styler
+
+
+#: where an identifier in a cell may break: after a joining character (not a decimal point), before "("
+_JOINS = re.compile(r"(?<=[_*=,/])(?=\S)|(?<=[A-Za-z_)\]]\.)(?=[A-Za-z_])|(?<=\w)(?=\()")
+
+
+def _breakable(text: str) -> str:
+    """`text` for a table cell: a line break is allowed inside identifiers (``wheel_path=inner*hinge(...)``,
+    ``wlppm.environment.MixStiffness``) by ``<wbr>``, since the page's cells break between words only, so that a
+    number or a word is never split across lines."""
+    parts = re.split(r"(<[^>]*>)", text)  # markup that a cell carries is left as it is
+    return "".join(p if p.startswith("<") else _JOINS.sub("<wbr>", p) for p in parts)
 
 
 def before_after(records: Iterable, *, digits: int = 3):

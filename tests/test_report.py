@@ -1,0 +1,38 @@
+"""`wlppm.study.report`: numbers and table cells as a page shows them, and the same page from two builds."""
+
+import pandas as pd
+import pytest
+
+from wlppm.study.report import number, table
+
+
+def test_numbers_as_a_page_writes_them():
+    assert [number(v, 2) for v in (3.3e-4, -5e-12, 1.234e9, 0.000999)] == ["3.3 × 10⁻⁴", "−5.0 × 10⁻¹²",
+                                                                            "1.2 × 10⁹", "0.0010"]
+    # rounding that carries into the next power of ten keeps the number of figures
+    assert [number(v) for v in (9.996, 9.9996e-5, 12345.6, -0.5, 7, 10**8, float("inf"), None, True)] == [
+        "10.0", "1.00 × 10⁻⁴", "12\u2009346", "−0.500", "7", "1.00 × 10⁸", "∞", "–", "yes"]
+
+
+def _cells(styler):
+    return [[c["display_value"] for c in row if c["type"] == "td"] for row in styler._translate(False, False)["body"]]
+
+
+def test_cells_break_inside_identifiers_only():
+    df = pd.DataFrame({"name": ["wheel_path=inner*hinge(initial_slope_mm_per_m)", "wlppm.environment.MixStiffness",
+                                "1.5 (1.2–1.8)", "<code>a_b</code>", "e.g. 0.103"],
+                       "value": [0.1034, 12345.6, 2, -0.5, float("nan")]})
+    assert _cells(table(df)) == [
+        ["wheel_<wbr>path=<wbr>inner*<wbr>hinge<wbr>(initial_<wbr>slope_<wbr>mm_<wbr>per_<wbr>m)", "0.103"],
+        ["wlppm.<wbr>environment.<wbr>MixStiffness", "12\u2009346"],
+        ["1.5 (1.2–1.8)", "2.00"],  # a number in text, or a decimal point, is never a break
+        ["<code>a_<wbr>b</code>", "−0.500"],  # markup is left as it is
+        ["e.<wbr>g. 0.103", "–"]]
+
+
+def test_the_same_table_gives_the_same_page():
+    df = pd.DataFrame({"a": [1.0, 2.0]})
+    first, again = table(df, caption="A").to_html(), table(df, caption="A").to_html()
+    assert first == again
+    assert table(df, caption="B").to_html() != first  # another table of the page gets other element ids
+    assert table(pd.DataFrame({"a": [1.0, 3.0]}), caption="A").to_html() != first

@@ -87,14 +87,12 @@ def main() -> None:
         if args.oracle:
             b = blind.oracle_table(t)
             for key in ("method", "carrier", "planted"):
-                b[key] = [f"{k}/{n} [{lo:.2f}, {hi:.2f}]" for k, n, lo, hi in
-                          zip(b[key], b.folders, b[f"{key}_low"], b[f"{key}_high"])]
+                b[key] = blind.share_text(b[key], b.folders, b[f"{key}_low"], b[f"{key}_high"])
             print("\nhits over the observables: the trace, and a trace told the carrier or the planted effect:")
             print(b[["kind", "folders", "method", "carrier", "planted"]].to_string(index=False))
         if args.close:
             c = blind.close_table(t)
-            c["reach"] = [f"{k}/{n} [{lo:.2f}, {hi:.2f}]" for k, n, lo, hi in
-                          zip(c.reach, c.folders, c.reach_low, c.reach_high)]
+            c["reach"] = blind.share_text(c.reach, c.folders, c.reach_low, c.reach_high)
             print(f"\nresiduals --close on the truth's observable: median held-out cut, folders cut by at least "
                   f"{blind.CLOSE_CUT:.0%}, and the same for removing the planted effect itself:")
             print(c[["kind", "folders", "corrected", "median_cut", "reach", "median_cut_planted", "reach_planted"]]

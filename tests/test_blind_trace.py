@@ -201,6 +201,10 @@ def test_clopper_pearson_closed_forms():
     assert blind.clopper_pearson(20, 20)[0] == pytest.approx(0.025 ** (1 / 20))
     lo, hi = blind.clopper_pearson(45, 50)
     assert lo < 0.9 < hi
+    # as a page writes it: the upper end of 0/10 is 1 - 0.025^0.1 = 30.8 %
+    lo0, hi0 = blind.clopper_pearson(0, 10)
+    assert blind.share_text([0, 45], [10, 50], [lo0, lo], [hi0, hi]) == ["0/10 (0% to 31%)",
+                                                                       f"45/50 ({lo:.0%} to {hi:.0%})"]
 
 
 def _report(rows):

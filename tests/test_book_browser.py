@@ -161,13 +161,13 @@ window.addEventListener("load", () => setTimeout(() => {
     if (text) seen.set(text, (seen.get(text) || 0) + 1);
     if (text && !number) unnumbered.push(text.slice(0, 80));
   });
-  // a word or a number of a table cell is not split across two lines (a line breaks at a space, after a hyphen
-  // or a slash, or at a <wbr>, which splits the text node)
+  // a word or a number of a table cell is not split across two lines (a line breaks at an ASCII space, after a
+  // hyphen or a slash, or at a <wbr>, which splits the text node; a thin space inside a number is no break)
   const broken = [];
   art.querySelectorAll("table td, table th").forEach((cell) => {
     const walker = document.createTreeWalker(cell, NodeFilter.SHOW_TEXT);
     for (let n = walker.nextNode(); n; n = walker.nextNode()) {
-      for (const m of n.data.matchAll(/[^\s\-\/\u2013\u2014]+[\-\/\u2013\u2014]?/g)) {
+      for (const m of n.data.matchAll(/[^ \t\n\r\-\/\u2013\u2014]+[\-\/\u2013\u2014]?/g)) {
         const r = document.createRange();
         r.setStart(n, m.index);
         r.setEnd(n, m.index + m[0].length);
@@ -242,7 +242,8 @@ def test_page_rules_find_each_fault_of_a_made_page(tmp_path):
               + captioned(2, "Twice", 2) + captioned(3, "Twice", 2)
               + "<table><caption>Unnumbered</caption><tr><td>4</td></tr></table>"
               + "<table><caption><span class='caption-number'>Table 4 </span>Narrow</caption><tr>"
-                "<td style='width:40px;overflow-wrap:anywhere'>incomprehensibilities 0.25</td></tr></table>"
+                "<td style='width:40px;overflow-wrap:anywhere'>incomprehensibilities 0.25</td>"
+                "<td style='width:20px'>1\u20093\u2009346 1\u202f3\u202f346</td></tr></table>"
               + "<table><caption><span class='caption-number'>Table 5 </span>Wide</caption><tr>"
                 "<td style='min-width:2000px'>3</td></tr></table>")
     page = tmp_path / "made.html"
@@ -256,7 +257,8 @@ def test_page_rules_find_each_fault_of_a_made_page(tmp_path):
     assert [w["element"].split()[-1] for w in m["wide"]] == ["Wide3"]
     assert len(m["uncaptioned"]) == 1 and [u.split("> ")[1] for u in m["untitled"]] == ["no caption"]
     assert m["repeated"] == ["2 x Twice"] and [i.split("> ")[1] for i in m["inputs"]] == ["x = 1"]
-    assert m["unnumbered"] == ["Unnumbered"] and [b.split(" in: ")[0] for b in m["broken"]] == ["incomprehensibilities"]
+    assert m["unnumbered"] == ["Unnumbered"] and [b.split(" in: ")[0] for b in m["broken"]] == [
+        "incomprehensibilities", "1\u20093\u2009346"]
 
 
 def test_not_converted_names_real_pages():

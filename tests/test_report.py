@@ -7,11 +7,13 @@ from wlppm.study.report import number, table
 
 
 def test_numbers_as_a_page_writes_them():
-    assert [number(v, 2) for v in (3.3e-4, -5e-12, 1.234e9, 0.000999)] == ["3.3 × 10⁻⁴", "−5.0 × 10⁻¹²",
-                                                                            "1.2 × 10⁹", "0.0010"]
+    # a number is one line: no-break spaces around the ×, a narrow no-break space between thousands
+    assert [number(v, 2) for v in (3.3e-4, -5e-12, 1.234e9, 0.000999)] == [
+        "3.3\u00a0×\u00a010⁻⁴", "−5.0\u00a0×\u00a010⁻¹²", "1.2\u00a0×\u00a010⁹", "0.0010"]
     # rounding that carries into the next power of ten keeps the number of figures
     assert [number(v) for v in (9.996, 9.9996e-5, 12345.6, -0.5, 7, 10**8, float("inf"), None, True)] == [
-        "10.0", "1.00 × 10⁻⁴", "12\u2009346", "−0.500", "7", "1.00 × 10⁸", "∞", "–", "yes"]
+        "10.0", "1.00\u00a0×\u00a010⁻⁴", "12\u202f346", "−0.500", "7", "1.00\u00a0×\u00a010⁸", "∞", "–",
+        "yes"]
 
 
 def _cells(styler):
@@ -20,14 +22,19 @@ def _cells(styler):
 
 def test_cells_break_inside_identifiers_only():
     df = pd.DataFrame({"name": ["wheel_path=inner*hinge(initial_slope_mm_per_m)", "wlppm.environment.MixStiffness",
-                                "1.5 (1.2–1.8)", "<code>a_b</code>", "e.g. 0.103"],
-                       "value": [0.1034, 12345.6, 2, -0.5, float("nan")]})
-    assert _cells(table(df)) == [
+                                "1.5 (1.2–1.8)", "<code>ab_cd</code>", "e.g. 0.103",
+                                "S_mix, σ_s (kN/m) log(x)", "Fisher 95 % interval"],
+                       "value": [0.1034, 12345.6, 2, -0.5, float("nan"), 1, 2]})
+    shown = table(df, {"name": "name", "value": "within 95 % of it"})
+    assert list(shown.data.columns) == ["name", "within 95\u202f% of it"]
+    assert _cells(shown) == [
         ["wheel_<wbr>path=<wbr>inner*<wbr>hinge<wbr>(initial_<wbr>slope_<wbr>mm_<wbr>per_<wbr>m)", "0.103"],
-        ["wlppm.<wbr>environment.<wbr>MixStiffness", "12\u2009346"],
+        ["wlppm.<wbr>environment.<wbr>MixStiffness", "12\u202f346"],
         ["1.5 (1.2–1.8)", "2.00"],  # a number in text, or a decimal point, is never a break
-        ["<code>a_<wbr>b</code>", "−0.500"],  # markup is left as it is
-        ["e.<wbr>g. 0.103", "–"]]
+        ["<code>ab_<wbr>cd</code>", "−0.500"],  # markup is left as it is
+        ["e.<wbr>g. 0.103", "–"],
+        ["S_mix, σ_s (kN/m) log(x)", "1.00"],  # a symbol's subscript, a unit, a short name: one piece each
+        ["Fisher 95\u202f% interval", "2.00"]]
 
 
 def test_the_same_table_gives_the_same_page():

@@ -674,6 +674,11 @@ def clopper_pearson(k: int, n: int, confidence: float = 0.95) -> tuple[float, fl
     return lo, hi
 
 
+def share_text(counts, totals, lows, highs) -> list[str]:
+    """Each count as a page and the benchmarks write it: "k/n (lo % to hi %)", with its interval (as fractions)."""
+    return [f"{k}/{n} ({lo:.0%} to {hi:.0%})" for k, n, lo, hi in zip(counts, totals, lows, highs)]
+
+
 def blind_trials(seeds, kinds=QUICK_KINDS, *, none_seeds=None, bases=None, **kwargs) -> pd.DataFrame:
     """`blind_trial` for every seed and kind, and ``"none"`` for every seed of `none_seeds` (default `seeds`).
     ``bases``: if given, the effect and decoy trials of seed s use the no-effect folder of seed s mod `bases`

@@ -483,8 +483,7 @@ def close_cut_table(trials: pd.DataFrame):
     observable beside the cut of removing the planted effect itself."""
     t = blind.close_table(trials)
     t["kind"] = t["kind"].str.replace("_", " ")
-    t["reach"] = [f"{k}/{n} ({lo:.0%} to {hi:.0%})" for k, n, lo, hi in
-                  zip(t.reach, t.folders, t.reach_low, t.reach_high)]
+    t["reach"] = blind.share_text(t.reach, t.folders, t.reach_low, t.reach_high)
     t["reach_planted"] = [f"{k}/{n}" for k, n in zip(t.reach_planted, t.folders)]
     for col in ("median_cut", "median_cut_planted"):
         t[col] = [f"{v:.0%}" for v in t[col]]
@@ -505,8 +504,7 @@ def yardstick_table(trials: pd.DataFrame):
     t = blind.oracle_table(trials)
     t["kind"] = t["kind"].str.replace("_", " ")
     for key in ("method", "carrier", "planted"):
-        t[key] = [f"{k}/{n} ({lo:.0%} to {hi:.0%})" for k, n, lo, hi in
-                  zip(t[key], t.folders, t[f"{key}_low"], t[f"{key}_high"])]
+        t[key] = blind.share_text(t[key], t.folders, t[f"{key}_low"], t[f"{key}_high"])
     return report.table(t, {"kind": "kind", "folders": "folders", "method": "the trace", "carrier": "told the carrier",
                             "planted": "told the planted effect"},
                         caption="Folders whose planted carrier is named first at p < 0.01, each p multiplied by the "

@@ -50,6 +50,7 @@ from wlppm.environment import Environment
 from wlppm.model import WholeLifeModel
 from wlppm.response import MODELS as RESPONSE_MODELS
 from wlppm.study import cache
+from wlppm.study.report import number
 
 KEY = ["section_id", "construction_no"]
 DAYS_PER_YEAR = 365.25
@@ -562,20 +563,20 @@ def assumptions_table(ref: Reference) -> pd.DataFrame:
         ("traffic", "ESAL/year from KESAL; else trucks/day x 365.25 x ESAL per truck",
          f"{ref.esal_per_truck:.3f} ESAL/truck", "fitted: visits with both (reference folder)"),
         ("traffic", "ESAL/year where a section has none: log-normal of the sections' ESAL/year",
-         f"median {np.exp(ref.log_esal_mean):.3g}, log-sd {ref.log_esal_sd:.2f}", "reference folder"),
+         f"median {number(np.exp(ref.log_esal_mean))}, log-sd {ref.log_esal_sd:.2f}", "reference folder"),
         ("age", "age at the first visit where the construction date is missing",
          f"drawn from {ref.first_visit_ages.size} known ages", "reference folder"),
         ("climate", "air: annual sinusoid about the MAAT with the FI's amplitude; FI = 0: median amplitude",
          f"{ref.default_amplitude_C:.1f} °C", "derived (freezing_index_degC_days)"),
         ("climate", "asphalt temperature at a third of the AC depth", "Witczak (1972)", "equation from memory"),
         ("climate", "stiffness held at the ends of the bitumen model's range", "-10 to 30 °C", "assumed"),
-        ("profile", "initial lap realised to the first visit's IRI, S_z ∝ n^-2, periodic",
+        ("profile", "initial lap realised to the first visit's IRI, S_z ∝ n⁻², periodic",
          f"{SECTION_LENGTH_M:g} m at {PROFILE_SPACING_M:g} m", "LTPP section length"),
         ("vehicle", "linear quarter car, truck half axle", f"body {f_body:.1f} Hz, wheel hop {f_hop:.1f} Hz",
          "assumed (TRUCK)"),
         ("vehicle", "speed", f"{SPEED_KMH:g} km/h", "assumed (highway)"),
         ("damage", "Collop–Cebon set; asphalt-flow stiffening R by the equal-contribution rule",
-         f"R = {ref.asphalt_stiffening:.3g} (CAPTIF: {AsphaltViscousFlow().stiffening:.3g})",
+         f"R = {number(ref.asphalt_stiffening)} (CAPTIF: {number(AsphaltViscousFlow().stiffening)})",
          "package rule, nominal section (field_stiffening)"),
         ("loop", "stations / blocks / modulus nodes", f"{N_STATIONS}, ~{LOOP['block_years']:g} y, factor "
          f"{1 + LOOP['modulus_tolerance']:g}", "time budget"),

@@ -119,7 +119,7 @@ def pooled_fit(d, cycles: int = 0):
 
 
 def spectra_figure(d, cycles: int = 0):
-    """Figure 6: the profile spectra of the wheel paths with the pooled fit and the ISO 8608 and Collop–Cebon
+    """The paper's Fig. 6: the profile spectra of the wheel paths with the pooled fit and the ISO 8608 and Collop–Cebon
     exponents (level C fitted at fixed w). Returns the axes."""
     specs = profile_spectra(d, cycles)
     pooled = list(specs.values())

@@ -30,18 +30,21 @@ import pandas as pd
 MISSING = "–"
 #: a power of ten's exponent as the page writes it (10⁻⁴), the same in a table, in glued text and in a caption
 _SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+#: the thousands separator: a narrow space at which a line does not break (SI), so a number stays on one line, as
+#: the no-break spaces around the × of a power of ten keep it
+_THOUSANDS = "\u202f"
 
 
 # ------------------------------------------------------------------------------------------------- numbers
 def number(x, digits: int = 3) -> str:
-    """`x` rounded to `digits` significant figures for a page: thousands separated by a thin space, integers
+    """`x` rounded to `digits` significant figures for a page: thousands separated by a narrow space, integers
     (by type) in full, very large or small values in powers of ten (3.3 × 10⁻⁴), NaN and None as a dash."""
     if x is None or isinstance(x, str):
         return MISSING if x is None else x
     if isinstance(x, (bool, np.bool_)):
         return "yes" if x else "no"
     if isinstance(x, (int, np.integer)) and abs(x) < 10**7:
-        return f"{int(x):,}".replace(",", "\u2009").replace("-", "−")
+        return f"{int(x):,}".replace(",", _THOUSANDS).replace("-", "−")
     try:
         v = float(x)
     except (TypeError, ValueError):
@@ -55,9 +58,9 @@ def number(x, digits: int = 3) -> str:
     exp = math.floor(math.log10(abs(rounded)))
     if exp >= 7 or exp <= -4:
         mant = rounded / 10 ** exp
-        return f"{mant:.{max(digits - 1, 0)}f} × 10{str(exp).translate(_SUPERSCRIPT)}".replace("-", "−")
+        return f"{mant:.{max(digits - 1, 0)}f}\u00a0×\u00a010{str(exp).translate(_SUPERSCRIPT)}".replace("-", "−")
     decimals = max(digits - 1 - exp, 0)
-    text = f"{round(v, decimals):,.{decimals}f}".replace(",", "\u2009")
+    text = f"{round(v, decimals):,.{decimals}f}".replace(",", _THOUSANDS)
     return text.replace("-", "−")
 
 
@@ -80,6 +83,7 @@ def table(df: pd.DataFrame, columns: dict | None = None, *, digits: int | dict =
     missing = [c for c in columns if c not in df.columns]
     if missing:
         raise KeyError(f"table: no column {missing} (columns: {list(df.columns)})")
+    columns = {src: _PERCENT.sub(_THOUSANDS, str(name)) for src, name in columns.items()}
     shown = df[list(columns)].rename(columns=columns).reset_index(drop=True)
     per_col = digits if isinstance(digits, dict) else {}
     fmt = {}
@@ -94,16 +98,19 @@ def table(df: pd.DataFrame, columns: dict | None = None, *, digits: int | dict =
     return styler
 
 
-#: where an identifier in a cell may break: after a joining character (not a decimal point), before "("
-_JOINS = re.compile(r"(?<=[_*=,/])(?=\S)|(?<=[A-Za-z_)\]]\.)(?=[A-Za-z_])|(?<=\w)(?=\()")
+#: where an identifier in a cell may break: after "*", "=" or ",", after "_" that ends a word (not a symbol's
+#: subscript: S_mix, σ_s), after a "." between names (not a decimal point), before the "(" of a long name
+_JOINS = re.compile(r"(?<=[*=,])(?=\S)|(?<=\w\w_)(?=\w)|(?<=[A-Za-z_)\]]\.)(?=[A-Za-z_])|(?<=\w{4})(?=\()")
+#: a number and its per cent sign, kept on one line
+_PERCENT = re.compile(r"(?<=\d) (?=%)")
 
 
 def _breakable(text: str) -> str:
     """`text` for a table cell: a line break is allowed inside identifiers (``wheel_path=inner*hinge(...)``,
     ``wlppm.environment.MixStiffness``) by ``<wbr>``, since the page's cells break between words only, so that a
-    number or a word is never split across lines."""
+    number or a word is never split across lines; "95 %" is joined by a narrow no-break space."""
     parts = re.split(r"(<[^>]*>)", text)  # markup that a cell carries is left as it is
-    return "".join(p if p.startswith("<") else _JOINS.sub("<wbr>", p) for p in parts)
+    return "".join(p if p.startswith("<") else _PERCENT.sub(_THOUSANDS, _JOINS.sub("<wbr>", p)) for p in parts)
 
 
 def before_after(records: Iterable, *, digits: int = 3):

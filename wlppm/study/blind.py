@@ -674,6 +674,14 @@ def clopper_pearson(k: int, n: int, confidence: float = 0.95) -> tuple[float, fl
     return lo, hi
 
 
+def _counted(key: str, hits, confidence: float) -> dict:
+    """How many of `hits` (booleans) are true, as ``key``, with its rate and exact binomial interval
+    (``key_rate``, ``key_low``, ``key_high``)."""
+    k, n = int(np.sum(hits)), len(hits)
+    lo, hi = clopper_pearson(k, n, confidence)
+    return {key: k, f"{key}_rate": k / n, f"{key}_low": lo, f"{key}_high": hi}
+
+
 def share_text(counts, totals, lows, highs) -> list[str]:
     """Each count as a page and the benchmarks write it: "k/n (lo % to hi %)", with its interval (as fractions)."""
     return [f"{k}/{n} ({lo:.0%} to {hi:.0%})" for k, n, lo, hi in zip(counts, totals, lows, highs)]
@@ -707,9 +715,7 @@ def oracle_table(trials: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame
         hits = {key: sub[col].astype(bool) for key, col in cols.items()}
         row = {"kind": kind, "folders": len(sub)}
         for key, h in hits.items():
-            k = int(h.sum())
-            lo, hi = clopper_pearson(k, len(sub), confidence)
-            row.update({key: k, f"{key}_rate": k / len(sub), f"{key}_low": lo, f"{key}_high": hi})
+            row.update(_counted(key, h, confidence))
         row["price_form"] = int((hits["planted"] & ~hits["carrier"]).sum())
         row["price_carrier"] = int((hits["carrier"] & ~hits["method"]).sum())
         rows.append(row)
@@ -729,11 +735,9 @@ def close_table(trials: pd.DataFrame, confidence: float = 0.95) -> pd.DataFrame:
     for kind, sub in [*effect.groupby("kind"), ("all", effect), ("decoys", with_cut[with_cut.decoy.astype(bool)])]:
         if not len(sub):
             continue
-        k = int((sub.close_cut >= CLOSE_CUT).sum())
-        lo, hi = clopper_pearson(k, len(sub), confidence)
         rows.append({"kind": kind, "folders": len(sub), "median_cut": float(sub.close_cut.median()),
-                     "median_cut_planted": float(sub.close_cut_planted.median()), "reach": k,
-                     "reach_rate": k / len(sub), "reach_low": lo, "reach_high": hi,
+                     "median_cut_planted": float(sub.close_cut_planted.median()),
+                     **_counted("reach", (sub.close_cut >= CLOSE_CUT).to_numpy(), confidence),
                      "reach_planted": int((sub.close_cut_planted >= CLOSE_CUT).sum()),
                      "corrected": int((sub.close_family != "none").sum())})
     return pd.DataFrame(rows)

@@ -49,6 +49,12 @@ def _numbered(text: str, number: tuple, config, markup: str) -> str:
     return _CAPTION.sub(lambda m: f"{m.group(1)}{prefix}{m.group(2)}{m.group(3)}", text, count=1)
 
 
+def _html_outputs(document):
+    """The raw HTML nodes of `document` not yet wrapped in an `output_table`."""
+    return [raw for raw in document.findall(nodes.raw)
+            if "html" in raw.get("format", "").split() and not isinstance(raw.parent, output_table)]
+
+
 class NumberOutputTables(SphinxTransform):
     """Wrap every captioned table of a raw HTML output in an `output_table` with an id made from the caption, so
     that Sphinx numbers it."""
@@ -56,9 +62,7 @@ class NumberOutputTables(SphinxTransform):
     default_priority = 400
 
     def apply(self, **kwargs):
-        for raw in list(self.document.findall(nodes.raw)):
-            if "html" not in raw.get("format", "").split() or isinstance(raw.parent, output_table):
-                continue
+        for raw in _html_outputs(self.document):
             pieces = _pieces(raw.astext())
             if not any(_caption(p) for p in pieces):
                 continue
@@ -104,9 +108,7 @@ class NumberPastedTables(SphinxPostTransform):
 
     def run(self, **kwargs):
         where = {caption: (doc, ident) for doc, found in _tables(self.env).items() for caption, ident in found}
-        for raw in list(self.document.findall(nodes.raw)):
-            if "html" not in raw.get("format", "").split() or isinstance(raw.parent, output_table):
-                continue
+        for raw in _html_outputs(self.document):
             text = raw.astext()
             out = []
             for piece in _pieces(text):

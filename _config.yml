@@ -33,6 +33,8 @@ sphinx:
     - sphinx-mathjax-offline
     # numbers the captioned tables that cells show, as the figures are numbered
     - wlppm.study.sphinx_tables
+    # writes the numbers of the text as the tables do (−0.80, 6.85 × 10⁻⁵, 41 %)
+    - wlppm.study.sphinx_numbers
   config:
     nb_execution_raise_on_error: true
     nb_execution_show_tb: true

@@ -1,8 +1,9 @@
 """The built book as a reader sees it: every page loads in headless Chromium, shows its figures, renders its
 math (no raw TeX) and shows no error output; and the page rules of issue 13, measured in the DOM at a desktop
 window: no table, code block or figure wider than the text column, every figure numbered and captioned, every
-table a cell shows captioned, every captioned table numbered, no word of a table cell split across lines, no
-input cell visible unless tagged ``hide-input``.
+table a cell shows captioned, every captioned table numbered and no two alike, no word of a table cell split
+across lines, the numbers of the text written as the tables write them (`wlppm.study.report.typeset`), no input
+cell visible unless tagged ``hide-input``.
 
 Builds the whole book (warnings are errors) into a temporary folder. In a full test run the notebooks are not
 executed a second time: the build reads the outputs nbval recorded into a temporary jupyter-cache
@@ -155,12 +156,15 @@ window.addEventListener("load", () => setTimeout(() => {
   // numbered, as a figure is, so that prose and readers can cite it
   const seen = new Map();
   const unnumbered = [];
+  const numbers = new Map();
   art.querySelectorAll("table > caption").forEach((c) => {
     const number = c.querySelector(".caption-number");
     const text = c.textContent.replace(number ? number.textContent : "", "").trim().replace(/\s+/g, " ");
     if (text) seen.set(text, (seen.get(text) || 0) + 1);
     if (text && !number) unnumbered.push(text.slice(0, 80));
+    if (number) numbers.set(number.textContent.trim(), (numbers.get(number.textContent.trim()) || 0) + 1);
   });
+  const renumbered = [...numbers].filter(([, k]) => k > 1).map(([label, k]) => `${k} x ${label}`);
   // a word or a number of a table cell is not split across two lines (a line breaks at an ASCII space, after a
   // hyphen or a slash, or at a <wbr>, which splits the text node; a thin space inside a number is no break)
   const broken = [];
@@ -176,6 +180,20 @@ window.addEventListener("load", () => setTimeout(() => {
       }
     }
   });
+  // a number in the text is written as the tables write it: a minus sign, not a hyphen-minus; a power of ten or a
+  // superscript, not e-notation or a caret; a space before a per cent sign. Code, math and URLs are verbatim.
+  const typography = [];
+  const verbatim = "code, pre, kbd, samp, mjx-container, script, style, div.cell_input";
+  const faults = [/(?<![\w.\-\u2212\/])-(?=\.?\d)/, /(?<![\w.])\d+(?:\.\d+)?[eE][+\-]?\d+\b/, /\^/, /\d%/];
+  const texts = document.createTreeWalker(art, NodeFilter.SHOW_TEXT);
+  for (let n = texts.nextNode(); n; n = texts.nextNode()) {
+    const el = n.parentElement;
+    if (el.closest(verbatim) || (el.closest("a") && el.closest("a").textContent.includes("://"))) continue;
+    for (const f of faults) {
+      const m = n.data.match(f);
+      if (m) typography.push(n.data.slice(Math.max(0, m.index - 30), m.index + 20).replace(/\s+/g, " "));
+    }
+  }
   const repeated = [...seen].filter(([, k]) => k > 1).map(([text, k]) => `${k} x ${text.slice(0, 100)}`);
   const inputs = [];
   art.querySelectorAll("div.cell_input").forEach((el) => {
@@ -184,7 +202,8 @@ window.addEventListener("load", () => setTimeout(() => {
   });
   const out = document.createElement("pre");
   out.id = "wlppm-measure";
-  out.textContent = JSON.stringify({column, wide, uncaptioned, untitled, repeated, unnumbered, broken, inputs});
+  out.textContent = JSON.stringify({column, wide, uncaptioned, untitled, repeated, unnumbered, renumbered, broken,
+                                   typography, inputs});
   document.body.appendChild(out);
 }, 500));
 """
@@ -193,8 +212,9 @@ window.addEventListener("load", () => setTimeout(() => {
 def measure(page: Path, profile: Path) -> dict:
     """The page rules' measurements of `page` in Chromium: the text column's width (px), the elements wider than
     it, the images without a numbered caption, the tables of cell outputs without a caption, the captions that
-    two tables of the page share, the captions without a number, the words of table cells split across lines,
-    the visible input cells."""
+    two tables of the page share, the captions without a number, the numbers that two tables share, the words of
+    table cells split across lines, the numbers of the text not written as the tables write them, the visible
+    input cells."""
     probe = page.with_name(page.stem + ".measure.html")
     probe.write_text(page.read_text().replace("</body>", f"<script>{MEASURE_JS}</script></body>"))
     run = subprocess.run([CHROMIUM, *FLAGS, WINDOW, f"--user-data-dir={profile}", "--dump-dom", probe.as_uri()],
@@ -220,7 +240,9 @@ def test_page_rules(html, page, tmp_path):
     problems += [f"table without a caption: {u}" for u in m["untitled"]]
     problems += [f"tables captioned alike: {r}" for r in m["repeated"]]
     problems += [f"table caption without a number: {u}" for u in m["unnumbered"]]
+    problems += [f"tables numbered alike: {r}" for r in m["renumbered"]]
     problems += [f"a word of a table cell split across lines: {b}" for b in m["broken"]]
+    problems += [f"a number not written as the tables write it (report.typeset): {t}" for t in m["typography"]]
     problems += [f"visible input cell (tag it remove-input, or hide-input if the code teaches): {i}"
                  for i in m["inputs"]]
     assert not problems, f"{page}:\n" + "\n".join(problems)
@@ -229,7 +251,9 @@ def test_page_rules(html, page, tmp_path):
 def test_page_rules_find_each_fault_of_a_made_page(tmp_path):
     """The rules measured on a page made here with one of each fault, and one table of each kind that is fine:
     a wide table, a figure without a number, a cell's table without a caption, two tables captioned alike (their
-    numbers aside), a caption without a number, a word of a cell split across lines, a visible input cell."""
+    numbers aside), a caption without a number, a word of a cell split across lines, a number in the text written
+    as Python formats it (beside the same numbers written right, and in code and a URL), two tables numbered
+    alike, a visible input cell."""
     if CHROMIUM is None:
         pytest.skip("Chromium is not installed (apt-get install chromium)")
 
@@ -244,10 +268,14 @@ def test_page_rules_find_each_fault_of_a_made_page(tmp_path):
               + "<table><caption><span class='caption-number'>Table 4 </span>Narrow</caption><tr>"
                 "<td style='width:40px;overflow-wrap:anywhere'>incomprehensibilities 0.25</td>"
                 "<td style='width:20px'>1\u20093\u2009346 1\u202f3\u202f346</td></tr></table>"
+              + captioned(4, "Numbered as Narrow", 1)
               + "<table><caption><span class='caption-number'>Table 5 </span>Wide</caption><tr>"
                 "<td style='min-width:2000px'>3</td></tr></table>")
     page = tmp_path / "made.html"
-    page.write_text("<html><body><main><article class='bd-article' style='width:600px'>"
+    prose = ("<p>fine: −0.5, NCHRP 1-37A, 3.3 × 10⁻⁴, kg m², 95 %, <code>-1 1e-3 a^b 5%</code>, "
+             "<a href='https://x.org/-2015-'>https://x.org/-2015-</a></p>"
+             "<p>rho = -0.5</p><p>p = 6.85e-05</p><p>kg m^2</p><p>41% of it</p>")
+    page.write_text("<html><body><main><article class='bd-article' style='width:600px'>" + prose +
                     "<figure><img src='data:image/gif;base64,R0lGODlhAQABAAAAACw='></figure>"
                     f"<div class='cell'><div class='cell_input'>x = 1</div></div>"
                     f"<div class='cell tag_hide-input'><div class='cell_input'>y = 2</div></div>{tables}"
@@ -259,6 +287,8 @@ def test_page_rules_find_each_fault_of_a_made_page(tmp_path):
     assert m["repeated"] == ["2 x Twice"] and [i.split("> ")[1] for i in m["inputs"]] == ["x = 1"]
     assert m["unnumbered"] == ["Unnumbered"] and [b.split(" in: ")[0] for b in m["broken"]] == [
         "incomprehensibilities", "1\u20093\u2009346"]
+    assert m["renumbered"] == ["2 x Table 4"]
+    assert m["typography"] == ["rho = -0.5", "p = 6.85e-05", "kg m^2", "41% of it"]
 
 
 def test_not_converted_names_real_pages():

@@ -3,7 +3,7 @@
 import pandas as pd
 import pytest
 
-from wlppm.study.report import number, table
+from wlppm.study.report import number, table, typeset
 
 
 def test_numbers_as_a_page_writes_them():
@@ -14,6 +14,20 @@ def test_numbers_as_a_page_writes_them():
     assert [number(v) for v in (9.996, 9.9996e-5, 12345.6, -0.5, 7, 10**8, float("inf"), None, True)] == [
         "10.0", "1.00\u00a0×\u00a010⁻⁴", "12\u202f346", "−0.500", "7", "1.00\u00a0×\u00a010⁸", "∞", "–",
         "yes"]
+
+
+def test_text_formatted_elsewhere_is_typeset_as_number_writes_it():
+    # what Python's format specs write, typeset, is what `number` writes for the same value and figures
+    for value, spec, digits in ((-0.8, ".3f", 3), (6.85e-05, ".2e", 3), (-1.11e-07, ".2e", 3), (3.3e-4, ".1e", 2),
+                                (1.234e9, ".1e", 2), (-2.5, ".1f", 2)):
+        assert typeset(format(value, spec)) == number(value, digits)
+    assert typeset("r = -0.80 / -0.79 (-1.02), +6.85e-05, 8.47e+04 ESAL, rtol 1e-8, 1e0") == \
+        "r = −0.80 / −0.79 (−1.02), +6.85\u00a0×\u00a010⁻⁵, 8.47\u00a0×\u00a010⁴ ESAL, rtol 10⁻⁸, 1"
+    assert typeset("kg m^2, n^-2, (F/F_static)^4, 41% to 81 %, 1.157 × 10⁻⁷") == \
+        "kg m², n⁻², (F/F_static)⁴, 41\u202f% to 81\u202f%, 1.157\u00a0×\u00a010⁻⁷"
+    # not a number's sign or power: a code, a date, an option, a name, a decimal power (no superscript for it)
+    for kept in ("NCHRP 1-37A", "2015-03-16", "--seeds 0", "x1e5", "v2.1e3", "S^0.36", "x^(1/3)", "a-1"):
+        assert typeset(kept) == kept
 
 
 def _cells(styler):

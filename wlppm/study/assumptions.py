@@ -36,7 +36,8 @@ STATUS_WORDS = {"assumption": "assumed (no source read)", "source": "read in the
 
 @dataclass(frozen=True)
 class Assumption:
-    """One constant: ``value`` is the value or a callable returning it (read from the code)."""
+    """One constant: ``value`` is the value or a callable returning it (read from the code). The texts are
+    shown in a table's cells, so a power that Unicode has no superscript for is written ``<sup>``."""
 
     constant: str
     value: Any
@@ -85,9 +86,10 @@ ASSUMPTIONS: list[Assumption] = [
     Assumption("A–VTS viscosity constants (A, VTS)", (environment.ASPHALT["viscosity_A"],
                                                      environment.ASPHALT["viscosity_VTS"]), "-",
                "bitumen viscosity → asphalt flow", "MEPDG typical AC-20, as recalled (not read)", "assumption"),
-    Assumption("Ullidtz bitumen stiffness 1.157e-7 t^-0.368 e^-PI (T_R&B − T)^5", 1.157e-7, "MPa",
+    Assumption("Ullidtz bitumen stiffness 1.157 × 10⁻⁷ t<sup>−0.368</sup> e<sup>−PI</sup> (T_R&B − T)⁵",
+               1.157e-7, "MPa",
                "shape of the stiffness curve", "Ullidtz (1979) as recalled (not read)", "assumption"),
-    Assumption("Nottingham mix stiffness (257.5 − 2.5 VMA, n = 0.83 log(4e4/S_b))", (257.5, 2.5, 0.83), "-",
+    Assumption("Nottingham mix stiffness (257.5 − 2.5 VMA, n = 0.83 log(4 × 10⁴/S_b))", (257.5, 2.5, 0.83), "-",
                "shape of the stiffness curve", "Brown & Brunton (1984) as recalled (not read)", "assumption"),
     Assumption("bitumen softening point", environment.ASPHALT["softening_point_C"], "°C",
                "stiffness curve", "assumption (an 80/100 bitumen)", "assumption"),
@@ -96,10 +98,11 @@ ASSUMPTIONS: list[Assumption] = [
     Assumption("voids in the mineral aggregate", environment.ASPHALT["vma_percent"], "%", "stiffness curve",
                "assumption (a dense asphaltic concrete)", "assumption"),
     # ------------------------------------------------------------------------------------------- fatigue
-    Assumption("Shell fatigue law (0.856 V_B + 1.08) S_mix^-0.36 N^-0.2, S_mix in Pa", (0.856, 1.08, -0.36, -0.2),
-               "-", "bottom-up and top-down fatigue",
-               "Shell (1978) as quoted by Collop & Cebon; the Austroads form 6918(0.856 V_B + 1.08)/(S^0.36 µε) in "
-               "public design codes; S_mix in Pa from 6918 = 10^(6 − 6·0.36)", "secondary"),
+    Assumption("Shell fatigue law ε = (0.856 V_B + 1.08) S_mix<sup>−0.36</sup> N<sup>−0.2</sup>, S_mix in Pa",
+               (0.856, 1.08, -0.36, -0.2), "-", "bottom-up and top-down fatigue",
+               "Shell (1978) as quoted by Collop & Cebon; the Austroads form 6918 (0.856 V_B + 1.08)/"
+               "(S<sup>0.36</sup> µε) in public design codes; S_mix in Pa from 6918 = 10<sup>6 − 6·0.36</sup>",
+               "secondary"),
     Assumption("Shell law is a laboratory law", "lab", "-", "fatigue shift factor default 1",
                "Austroads news release, 16 March 2023", "source"),
     Assumption("lab-to-field shift factor", _default(BottomUpFatigue, "shift_factor"), "-", "bottom-up fatigue",
@@ -108,7 +111,7 @@ ASSUMPTIONS: list[Assumption] = [
                "(Chakrabarti, Emery & Ellis 2015, abstract)", "source"),
     Assumption("binder volume V_B", _default(BottomUpFatigue, "binder_volume_percent"), "%", "Shell law",
                "assumption (no CAPTIF mix data found)", "assumption"),
-    Assumption("stiffness loss exponential in D", "E0 r_f^D", "-", "modulus update",
+    Assumption("stiffness loss exponential in D", "E0 r_f<sup>D</sup>", "-", "modulus update",
                "Collop & Cebon (1996), abstract", "source"),
     Assumption("stiffness ratio at failure r_f", _arg_default(fatigue.stiffness_ratio, "ratio_at_failure"), "-",
                "modulus update",
@@ -142,7 +145,7 @@ ASSUMPTIONS: list[Assumption] = [
                "damage chapter, wear comparison", "OECD (1998) DIVINE technical report, abstract", "source"),
     Assumption("design life of the CAPTIF pavement", DESIGN_LIFE_CYCLES, "cycles", "fatigue verdict",
                "Steven et al. (1999) §3", "source"),
-    Assumption("fourth-power aggregate force as a wear measure", "(F/F_static)^4", "-",
+    Assumption("fourth-power aggregate force as a wear measure", "(F/F_static)⁴", "-",
                "damage chapter, wear comparison",
                "after Cole & Cebon (attribution from a secondary source; the primary not read)", "assumption"),
 ]

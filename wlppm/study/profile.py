@@ -68,7 +68,8 @@ def close_loop(d, cycles: int = 0) -> LoopClosure:
     the fitted exponent."""
     m = profile_mismatch(d, cycles).groupby("model").log10_rms_error.mean()
     return LoopClosure(chapter="profile", observable="initial profile PSD",
-                       metric="log10 rms spectral error, fitted on the other wheel path (a perfect model: 0.557 on average)",
+                       metric=f"log10 rms spectral error, fitted on the other wheel path (a perfect model: "
+                              f"{FLOOR_LOG10:.3f} on average)",
                        unit="log10", before=float(m["collop_cebon_w2.5"]), after=float(m["fitted_w"]),
                        effect="short-wavelength unevenness of hand laying (a shallower spectrum)",
                        model_before="collop_cebon (w = 2.5)", model_after="fitted power law")

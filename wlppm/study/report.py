@@ -5,6 +5,8 @@ Conventions of every page (enforced by ``tests/test_book_browser.py``):
 - tables come from `table`: numbers rounded to `digits` significant figures, columns named in words with units,
   no index column, missing cells shown as a dash, a caption (the book numbers it: `wlppm.study.sphinx_tables`),
   cells that break between words only;
+- numbers are written by `number`; text formatted elsewhere (a format spec, a name) is written the same way by
+  `typeset`, which the tables apply to their cells and the book to its text (`wlppm.study.sphinx_numbers`);
 - a loop record is shown by `before_after`, never printed as a dict;
 - a section that needs something the folder may lack starts with `section(d, SECTION)`: it returns True when the
   folder has what the section needs, otherwise it shows an admonition naming what is missing and what the section
@@ -83,7 +85,7 @@ def table(df: pd.DataFrame, columns: dict | None = None, *, digits: int | dict =
     missing = [c for c in columns if c not in df.columns]
     if missing:
         raise KeyError(f"table: no column {missing} (columns: {list(df.columns)})")
-    columns = {src: _PERCENT.sub(_THOUSANDS, str(name)) for src, name in columns.items()}
+    columns = {src: typeset(str(name)) for src, name in columns.items()}
     shown = df[list(columns)].rename(columns=columns).reset_index(drop=True)
     per_col = digits if isinstance(digits, dict) else {}
     fmt = {}
@@ -94,23 +96,51 @@ def table(df: pd.DataFrame, columns: dict | None = None, *, digits: int | dict =
     # the element ids are made from the content instead of pandas' random ones, so two builds give the same page
     styler = styler.set_uuid(hashlib.sha1(f"{caption}\n{shown.to_csv()}".encode()).hexdigest()[:10])
     if caption:
-        styler = styler.set_caption(caption)
+        styler = styler.set_caption(typeset(caption))
     return styler
 
 
 #: where an identifier in a cell may break: after "*", "=" or ",", after "_" that ends a word (not a symbol's
 #: subscript: S_mix, σ_s), after a "." between names (not a decimal point), before the "(" of a long name
 _JOINS = re.compile(r"(?<=[*=,])(?=\S)|(?<=\w\w_)(?=\w)|(?<=[A-Za-z_)\]]\.)(?=[A-Za-z_])|(?<=\w{4})(?=\()")
-#: a number and its per cent sign, kept on one line
-_PERCENT = re.compile(r"(?<=\d) (?=%)")
+#: a hyphen-minus that is a minus sign: before a number, not inside a word, a code (1-37A), a range or a path
+MINUS = re.compile(r"(?<![\w.\-−/])-(?=\.?\d)")
+#: a number in e-notation, as Python's format specs write it (6.85e-05)
+E_NOTATION = re.compile(r"(?<![\w.])(\d+(?:\.\d+)?)[eE]([+-]?\d+)\b")
+#: a number and its per cent sign
+PERCENT = re.compile(r"(?<=\d) ?%")
+#: the × of a power of ten typed with spaces that a line may break at (3.3 × 10⁻⁴)
+TIMES_TEN = re.compile(r"(?<=\d) × (?=10)")
+#: an integer power written with a caret (kg m^2, n^-2), for which Unicode has superscripts
+CARET_POWER = re.compile(r"(?<=[\w)])\^(-?\d+)\b(?![.\d])")
+
+
+def _power_of_ten(m: re.Match) -> str:
+    exp = int(m.group(2))
+    if exp == 0:
+        return m.group(1)
+    power = f"10{str(exp).translate(_SUPERSCRIPT)}"
+    return power if m.group(1) == "1" else f"{m.group(1)}\u00a0×\u00a0{power}"
+
+
+def typeset(text: str) -> str:
+    """`text` with its numbers written as `number` writes them, wherever they were formatted (Python's format
+    specs, a glued value, a unit, a name): a minus sign (−) for a hyphen-minus before a number, powers of ten for
+    e-notation (6.85e-05 → 6.85 × 10⁻⁵, 1e-8 → 10⁻⁸) with no-break spaces around the ×, superscripts for an
+    integer power (kg m^2 → kg m²), and a narrow no-break space before a per cent sign (95 %).
+    The values are not changed. The book's text runs through it (`wlppm.study.sphinx_numbers`), as do the
+    tables' cells and headers."""
+    text = CARET_POWER.sub(lambda m: m.group(1).translate(_SUPERSCRIPT), E_NOTATION.sub(_power_of_ten, text))
+    text = TIMES_TEN.sub("\u00a0×\u00a0", MINUS.sub("−", text))
+    return PERCENT.sub(f"{_THOUSANDS}%", text)
 
 
 def _breakable(text: str) -> str:
-    """`text` for a table cell: a line break is allowed inside identifiers (``wheel_path=inner*hinge(...)``,
-    ``wlppm.environment.MixStiffness``) by ``<wbr>``, since the page's cells break between words only, so that a
-    number or a word is never split across lines; "95 %" is joined by a narrow no-break space."""
+    """`text` for a table cell, `typeset`: a line break is allowed inside identifiers
+    (``wheel_path=inner*hinge(...)``, ``wlppm.environment.MixStiffness``) by ``<wbr>``, since the page's cells
+    break between words only, so that a number or a word is never split across lines."""
     parts = re.split(r"(<[^>]*>)", text)  # markup that a cell carries is left as it is
-    return "".join(p if p.startswith("<") else _PERCENT.sub(_THOUSANDS, _JOINS.sub("<wbr>", p)) for p in parts)
+    return "".join(p if p.startswith("<") else _JOINS.sub("<wbr>", typeset(p)) for p in parts)
 
 
 def before_after(records: Iterable, *, digits: int = 3):

@@ -74,7 +74,9 @@ class NumberOutputTables(SphinxTransform):
                     replacement.append(part)
                     continue
                 wrapper = output_table(caption=caption)
-                wrapper["ids"].append(make_id(self.env, self.document, "table", caption[:40]))
+                ident = make_id(self.env, self.document, "table", caption[:40])
+                self.document.ids[ident] = wrapper  # so that a caption that starts alike gets another id
+                wrapper["ids"].append(ident)
                 wrapper += part
                 replacement.append(wrapper)
             raw.replace_self(replacement)

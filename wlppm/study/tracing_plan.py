@@ -192,7 +192,7 @@ NULL_SCHEMES = {
         "power spectrum (its smoothness in time) and the correlation between the paths, and a smooth candidate "
         "such as a temperature is tested against equally smooth rearrangements. A block or rotation scheme "
         "needs blocks of many rows on such a series and then has too few arrangements (a rotation of 26: 12 % "
-        "false positives at alpha 0.05 on smooth noise, no p below 0.02); the flips have 2^(n-1) patterns (2^24 on "
+        "false positives at alpha 0.05 on smooth noise, no p below 0.02); the flips have 2ⁿ⁻¹ patterns (2²⁴ on "
         "CAPTIF's 25 intervals after the first) and hold the level "
         "on smooth, AR(1) and random-walk noise. The first interval (bedding-in) is left out: it carries its own, "
         "larger noise and is a high-leverage row for every candidate of the cycles, and a flip would spread its "

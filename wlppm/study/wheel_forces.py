@@ -529,7 +529,9 @@ def recovery_table(rows: pd.DataFrame, fit: str) -> pd.DataFrame:
 def recovery_caption(rows: pd.DataFrame, fit: str) -> str:
     """The caption of `recovery_table`: the fit, and whether its planted values are of another law."""
     other = not rows[rows.fit == fit]["same law"].all()
-    return f"Fit: {fit}" + (" (planted: counterparts in the rig's other friction law)" if other else "")
+    return (f"Recovery check of the identified parameters (fit: {fit}): planted against recovered, with the 95 % "
+            "intervals and whether they cover the planted value"
+            + (" (planted: counterparts in the rig's other friction law)" if other else ""))
 
 
 def rig_planted(d) -> bool:

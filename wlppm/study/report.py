@@ -129,7 +129,7 @@ def typeset(text: str) -> str:
     e-notation (6.85e-05 → 6.85 × 10⁻⁵, 1e-8 → 10⁻⁸) with no-break spaces around the ×, superscripts for an
     integer power (kg m^2 → kg m²), and a narrow no-break space before a per cent sign (95 %).
     The values are not changed. The book's text runs through it (`wlppm.study.sphinx_numbers`), as do the
-    tables' cells and headers."""
+    tables' cells, headers and captions."""
     text = CARET_POWER.sub(lambda m: m.group(1).translate(_SUPERSCRIPT), E_NOTATION.sub(_power_of_ten, text))
     text = TIMES_TEN.sub("\u00a0×\u00a0", MINUS.sub("−", text))
     return PERCENT.sub(f"{_THOUSANDS}%", text)

@@ -19,7 +19,7 @@ def test_numbers_as_a_page_writes_them():
 def test_text_formatted_elsewhere_is_typeset_as_number_writes_it():
     # what Python's format specs write, typeset, is what `number` writes for the same value and figures
     for value, spec, digits in ((-0.8, ".3f", 3), (6.85e-05, ".2e", 3), (-1.11e-07, ".2e", 3), (3.3e-4, ".1e", 2),
-                                (1.234e9, ".1e", 2), (-2.5, ".1f", 2)):
+                                (1.234e9, ".1e", 2), (-2.5, ".1f", 2), (1e-8, ".0e", 1)):
         assert typeset(format(value, spec)) == number(value, digits)
     assert typeset("r = -0.80 / -0.79 (-1.02), +6.85e-05, 8.47e+04 ESAL, rtol 1e-8, 1e0") == \
         "r = −0.80 / −0.79 (−1.02), +6.85\u00a0×\u00a010⁻⁵, 8.47\u00a0×\u00a010⁴ ESAL, rtol 10⁻⁸, 1"

@@ -683,7 +683,8 @@ def _counted(key: str, hits, confidence: float) -> dict:
 
 
 def share_text(counts, totals, lows, highs) -> list[str]:
-    """Each count as a page and the benchmarks write it: "k/n (lo % to hi %)", with its interval (as fractions)."""
+    """Each count with its interval (given as fractions) as the chapter and the benchmarks write it:
+    "k/n (lo% to hi%)" (a page's table typesets the per cent signs, `report.typeset`)."""
     return [f"{k}/{n} ({lo:.0%} to {hi:.0%})" for k, n, lo, hi in zip(counts, totals, lows, highs)]
 
 

@@ -38,6 +38,12 @@ _THOUSANDS = "\u202f"
 
 
 # ------------------------------------------------------------------------------------------------- numbers
+def _times_power_of_ten(mantissa: str, exp: int) -> str:
+    """`mantissa` × 10^`exp` as a page writes it, on one line: 3.3 × 10⁻⁴, and 10⁻⁸ for a mantissa of 1."""
+    power = f"10{str(exp).translate(_SUPERSCRIPT)}"
+    return power if mantissa == "1" else f"{mantissa}\u00a0×\u00a0{power}"
+
+
 def number(x, digits: int = 3) -> str:
     """`x` rounded to `digits` significant figures for a page: thousands separated by a narrow space, integers
     (by type) in full, very large or small values in powers of ten (3.3 × 10⁻⁴), NaN and None as a dash."""
@@ -59,8 +65,7 @@ def number(x, digits: int = 3) -> str:
     rounded = float(f"{v:.{max(digits - 1, 0)}e}")
     exp = math.floor(math.log10(abs(rounded)))
     if exp >= 7 or exp <= -4:
-        mant = rounded / 10 ** exp
-        return f"{mant:.{max(digits - 1, 0)}f}\u00a0×\u00a010{str(exp).translate(_SUPERSCRIPT)}".replace("-", "−")
+        return _times_power_of_ten(f"{rounded / 10 ** exp:.{max(digits - 1, 0)}f}".replace("-", "−"), exp)
     decimals = max(digits - 1 - exp, 0)
     text = f"{round(v, decimals):,.{decimals}f}".replace(",", _THOUSANDS)
     return text.replace("-", "−")
@@ -115,12 +120,9 @@ TIMES_TEN = re.compile(r"(?<=\d) × (?=10)")
 CARET_POWER = re.compile(r"(?<=[\w)])\^(-?\d+)\b(?![.\d])")
 
 
-def _power_of_ten(m: re.Match) -> str:
+def _from_e_notation(m: re.Match) -> str:
     exp = int(m.group(2))
-    if exp == 0:
-        return m.group(1)
-    power = f"10{str(exp).translate(_SUPERSCRIPT)}"
-    return power if m.group(1) == "1" else f"{m.group(1)}\u00a0×\u00a0{power}"
+    return _times_power_of_ten(m.group(1), exp) if exp else m.group(1)
 
 
 def typeset(text: str) -> str:
@@ -130,7 +132,7 @@ def typeset(text: str) -> str:
     integer power (kg m^2 → kg m²), and a narrow no-break space before a per cent sign (95 %).
     The values are not changed. The book's text runs through it (`wlppm.study.sphinx_numbers`), as do the
     tables' cells, headers and captions."""
-    text = CARET_POWER.sub(lambda m: m.group(1).translate(_SUPERSCRIPT), E_NOTATION.sub(_power_of_ten, text))
+    text = CARET_POWER.sub(lambda m: m.group(1).translate(_SUPERSCRIPT), E_NOTATION.sub(_from_e_notation, text))
     text = TIMES_TEN.sub("\u00a0×\u00a0", MINUS.sub("−", text))
     return PERCENT.sub(f"{_THOUSANDS}%", text)
 

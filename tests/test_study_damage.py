@@ -38,7 +38,7 @@ def test_residual_traced_to_basecourse(loop, captif_damage):
     rep = cmp.rut_trace(captif_damage, loop.nominal, n_permutations=199)
     t = rep["trace"]
     assert t.index[0] == "model_basecourse_compression_mm" and t.significant.iloc[0] and t.coefficient.iloc[0] > 0
-    # the residual traced is the final rut of the run: measured - modelled at the last epoch
+    # the residual traced is the final rut of the run: data - modelled at the last epoch
     rc = cmp.rut_comparison(captif_damage, loop.nominal)
     final = rc.xs(1_700_000, level="cycles")
     np.testing.assert_allclose(rep["frame"]["residual"].sort_index(), final.residual.sort_index())
@@ -97,7 +97,7 @@ def test_effects_note_and_facts_follow_the_metadata():
     assert "steel_factor = 1.7" in note and "not evidence about CAPTIF" in note
 
 
-def test_measured_iri_of_each_profile_epoch_against_the_golden_car_response():
+def test_data_iri_of_each_profile_epoch_against_the_golden_car_response():
     # a 2 km sinusoid of 2 mm (epoch 0) and 4 mm (epoch 1e6), in the mm of profiles.csv: the IRI of each epoch
     # is the golden car's analytic response to the sinusoid (`iri_sinusoid`), and doubles with the amplitude
     from types import SimpleNamespace
@@ -110,7 +110,7 @@ def test_measured_iri_of_each_profile_epoch_against_the_golden_car_response():
                           "elevation_mm": amp * np.sin(2 * np.pi * x[::-1] / lam)})
             for c, amp in ((0, 2.0), (10**6, 4.0))]
     d = SimpleNamespace(profiles=pd.concat(rows, ignore_index=True), path_info=lambda wp: {"profile_spacing_m": dx})
-    t = cmp.measured_iri(d)
+    t = cmp.data_iri(d)
     assert list(t.cycles) == [0, 10**6] and set(t.wheel_path) == {"inner"}
     assert t.iri_m_km.iloc[0] == pytest.approx(iri_sinusoid(0.002, lam), rel=5e-3)
     assert t.iri_m_km.iloc[1] == pytest.approx(2 * t.iri_m_km.iloc[0], rel=1e-9)

@@ -55,13 +55,13 @@ def test_bundled_per_path_errors_and_fatigue(captif, loop):
     assert inner.loc[cmp.GRANULAR, "final_rut_model_mm"] > inner.loc[cmp.GRANULAR, "final_rut_data_mm"]
     assert inner.loc[cmp.GRANULAR, "rmse"] < 0.6 * inner.loc[cmp.PUBLISHED, "rmse"]
     assert "pooled" in loop.closure.metric
-    # the early fatigue failure: the model's strain at the gauges exceeds the measured one on both paths, and
-    # the measured strain moves the Shell life past the design life
+    # the early fatigue failure: the model's strain at the gauges exceeds the gauges' own on both paths, and
+    # the gauges' strain moves the Shell life past the design life
     f = cmp.fatigue_check(captif, loop.nominal)
-    assert (f.model_strain_at_gauges_microstrain > 1.3 * f.measured_strain_microstrain).all()
+    assert (f.model_strain_at_gauges_microstrain > 1.3 * f.gauge_strain_microstrain).all()
     assert (f.life_first_point < cmp.DESIGN_LIFE_CYCLES / 10).all()
     assert (f.life_p10 < cmp.DESIGN_LIFE_CYCLES).all()
-    assert (f.Nf_at_gauges_measured_strain > cmp.DESIGN_LIFE_CYCLES).all()
+    assert (f.Nf_at_gauge_strain > cmp.DESIGN_LIFE_CYCLES).all()
 
 
 @pytest.fixture(scope="module")

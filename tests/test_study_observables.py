@@ -1,4 +1,4 @@
-"""The observables of a data folder against a model run (`wlppm.study.observables`): measured, predicted and
+"""The observables of a data folder against a model run (`wlppm.study.observables`): data, predicted and
 candidate tables on folders whose truth is known (a made-up run, a planted effect, analytic laps)."""
 
 import dataclasses
@@ -81,7 +81,7 @@ def test_rut_increment_interval_means(folder):
     # the model's rut is 5 mm x cycles / 1.7e6 at every station: increments 5 x interval / 1.7e6
     np.testing.assert_allclose(obs["predicted"], 5.0 * cand["interval_Mcycles"] / 1.7)
     np.testing.assert_allclose(cand["mean_asphalt_temperature_C"], 10 + 17 * cand["cycles_mid"] / 1.7e6)
-    assert obs.loc[("inner", 200_000.0), "measured"] == pytest.approx(
+    assert obs.loc[("inner", 200_000.0), "data"] == pytest.approx(
         meas[(meas.wheel_path == "inner") & (meas.cycles == 800_000)].rut_depth_mm.mean()
         - meas[(meas.wheel_path == "inner") & (meas.cycles == 200_000)].rut_depth_mm.mean())
     assert "constant" in trace(obs["residual"], cand, n_permutations=99).loc["mean_air_temperature_C", "note"]
@@ -130,7 +130,7 @@ def test_suspension_candidates_rate_is_the_derivative_times_speed(folder):
 
 
 def test_profile_change_residual(folder):
-    """Measured change = last − first epoch of profiles.csv; modelled change from the run's profiles; rows at
+    """The data's change = last − first epoch of profiles.csv; modelled change from the run's profiles; rows at
     the profile points with the nearest station's properties."""
     first = folder.profiles
     sink = lambda x, L: -1.5 - np.cos(2 * np.pi * x / L)

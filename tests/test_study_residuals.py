@@ -46,7 +46,7 @@ def test_residuals_command_json_and_bad_folder(tmp_path, capsys):
     assert "== over every observable traced (Bonferroni over" in out
     assert "== basecourse_thickness" in out and "skipped:" in out and "significant candidate(s)" in out
     n = len(st)
-    assert f"rows: n = {n}: every station" in out and "bias = mean(prediction - measured)" in out
+    assert f"rows: n = {n}: every station" in out and "bias = mean(prediction - data)" in out
     ranked = out.split("candidates ranked")[1].split("excluded: ")
     assert "aliases" not in ranked[0] and "\nwheel_path=outer " not in ranked[0]  # compact: no all-NaN row
     assert "wheel_path=inner (constant within each group" in ranked[1]

@@ -46,7 +46,7 @@ def test_noise_floor_of_a_constant_noise_is_the_chi_distribution():
     sd, n = 40.0, 400
     d = SimpleNamespace(metadata={"synthetic": {"generator": "wlppm.synthetic.write_dataset"}})
     rng = np.random.default_rng(3)
-    table = pd.DataFrame({"gauge": "basecourse_vertical", "measured": sd * rng.standard_normal(n),
+    table = pd.DataFrame({"gauge": "basecourse_vertical", "reading": sd * rng.standard_normal(n),
                           "stress_dependent_dynamic": 0.0, "layered_elastic_dynamic": 0.0})
     noise = study.generator_noise(d)
     assert noise["reading_ue"]["basecourse_vertical"] == sd  # the generator's stated reading noise

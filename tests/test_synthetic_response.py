@@ -58,7 +58,7 @@ def test_generator_does_not_hand_the_model_its_truth(plain):
 
 def test_no_effect_linear_model_is_unbiased(plain):
     table = study.strain_comparison(plain, {"linear": (study.layered_elastic(), study.gauge_moduli(plain))})
-    err = study.error_by_gauge(table, ["linear_dynamic"])["ratio_measured_predicted"].droplevel("prediction")
+    err = study.error_by_gauge(table, ["linear_dynamic"])["ratio_reading_predicted"].droplevel("prediction")
     assert abs(err["subgrade_vertical"] - 1) < 0.1 and abs(err["basecourse_vertical"] - 1) < 0.1
     assert abs(err["asphalt_longitudinal"] - 1) < 0.25  # a thin asphalt's modulus is poorly determined
 
@@ -67,7 +67,7 @@ def test_no_effect_linear_model_is_unbiased(plain):
 def test_captif_mismatch_direction_and_closing_the_loop(captif):
     # seed paper section 4.4: measured asphalt strains lower, subgrade strains higher than linear elastic theory
     table = study.strain_comparison(captif)
-    ratio = study.error_by_gauge(table, ["layered_elastic_dynamic"])["ratio_measured_predicted"].droplevel(1)
+    ratio = study.error_by_gauge(table, ["layered_elastic_dynamic"])["ratio_reading_predicted"].droplevel(1)
     assert ratio["asphalt_longitudinal"] < 0.95 and ratio["subgrade_vertical"] > 1.05
     loop = study.close_loop(captif, table)
     assert loop.improvement_factor > 1.8
@@ -101,7 +101,7 @@ def test_close_loop_pools_the_relative_rmse_of_every_gauge_type():
     # hand-made table: the pooled metric is the mean over gauge types of RMSE / rms reading
     table = pd.DataFrame({
         "gauge": ["asphalt_longitudinal"] * 2 + ["subgrade_vertical"] * 2,
-        "measured": [100.0, 300.0, -1000.0, -1000.0],
+        "reading": [100.0, 300.0, -1000.0, -1000.0],
         "layered_elastic_dynamic": [200.0, 300.0, -1200.0, -800.0],
         "stress_dependent_dynamic": [100.0, 250.0, -1100.0, -1000.0]})
     loop = study.close_loop(None, table)

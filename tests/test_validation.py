@@ -45,7 +45,7 @@ def test_error_table_arrays_positional_and_against_numpy():
 
 
 @pytest.mark.parametrize(
-    "measured, pred, match",
+    "data, pred, match",
     [
         (pd.Series([1.0, 2.0], index=["a", "b"]), pd.Series([1.0, 2.0], index=["a", "c"]), "not aligned"),
         (pd.Series([], dtype=float), pd.Series([], dtype=float), "empty or all NaN"),
@@ -56,9 +56,9 @@ def test_error_table_arrays_positional_and_against_numpy():
         (pd.Series([1.0, 2.0]), pd.Series(["x", "y"]), "expected numbers"),
     ],
 )
-def test_error_table_bad_input(measured, pred, match):
+def test_error_table_bad_input(data, pred, match):
     with pytest.raises(ValueError, match=match):
-        error_table(measured, model=pred)
+        error_table(data, model=pred)
 
 
 def test_error_table_needs_a_prediction():

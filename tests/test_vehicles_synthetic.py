@@ -21,7 +21,7 @@ def _parts(effects):
 
 
 class _Data:
-    """The slice of wlppm.data.CaptifData that identify.path_inputs and measured_deflection read."""
+    """The slice of wlppm.data.CaptifData that identify.path_inputs and recorded_deflection read."""
 
     def __init__(self, ctx):
         self.metadata, self.vehicles = ctx.metadata, ctx.documents["vehicles.json"]
@@ -64,7 +64,7 @@ def test_without_the_effect_the_data_are_the_model_plus_white_noise():
     for wp in d.wheel_paths:
         y, dx, speed = study.path_inputs(d, wp)
         lap = wv.simulate_lap(wv.from_parameters(d.vehicles[wp]), y, dx, speed)
-        resid = study.measured_deflection(d, wp, y.size) - lap.suspension_deflection_mm
+        resid = study.recorded_deflection(d, wp, y.size) - lap.suspension_deflection_mm
         assert resid.std() == pytest.approx(sd, rel=0.2)  # chi distribution of 232 samples: sd/sd ~ 5 %
         assert abs(resid.mean()) < 4 * sd / np.sqrt(resid.size)
         assert abs(np.corrcoef(resid, lap.suspension_deflection_mm)[0, 1]) < 4 / np.sqrt(resid.size)

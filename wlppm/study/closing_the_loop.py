@@ -183,7 +183,7 @@ def _fit_granular_basecourse(d, run):
 def _fit_temperature_sensitive_flow(d, run):
     """Asphalt viscous flow whose rate is a·exp(k (T − T̄)) times the run's (T the mean asphalt temperature of
     each interval between epochs, T̄ its mean over the test), on the run's own loads (no feedback); a and k
-    fitted by least squares to the measured rut depth of every station and epoch, the other layers as run."""
+    fitted by least squares to the folder's rut depth at every station and epoch, the other layers as run."""
     pred = need_table(run_table(run, "rutting"), "a model run with a 'rutting' table", "rut_increment")
     if "rut_asphalt_mm" not in pred.columns:
         raise ValueError("the temperature-sensitive flow fit needs the run's rut_asphalt_mm per epoch")
@@ -223,7 +223,7 @@ def _fit_stress_dependent(d, run):
 
 
 def _fit_identified_rig(d, run):
-    """Each SLAVE's suspension parameters identified from the measured deflections (`wlppm.vehicles.identify`,
+    """Each SLAVE's suspension parameters identified from the folder's deflection records (`wlppm.vehicles.identify`,
     least squares, the path's suspension kind): the deflection over the lap with them."""
     rows = []
     for wp in d.wheel_paths:
@@ -281,9 +281,9 @@ def close_effect_loop(d, effect: str, run=None, *, observable: str | None = None
         return close_unknown_effect(d, effect, run, observable=observable, **kwargs)
     loop = EFFECT_LOOPS[effect]
     run = nominal_run(d) if run is None else run
-    measured, before, _ = observable_builder(loop.observable)(d, run)
+    values, before, _ = observable_builder(loop.observable)(d, run)
     _, after, _ = observable_builder(loop.observable)(d, loop.fit(d, run))
-    errors = error_table(measured, before=before, after=after)
+    errors = error_table(values, before=before, after=after)
     return LoopClosure(chapter="closing_the_loop", observable=loop.observable, metric="rmse",
                        unit=OBSERVABLE_UNITS[loop.observable], before=float(errors.at["before", "rmse"]),
                        after=float(errors.at["after", "rmse"]), effect=loop.description,
@@ -397,7 +397,7 @@ def plot_correction(rep: dict, correction, candidate: str, ax):
     x = np.linspace(frame[candidate].min(), frame[candidate].max(), 200)
     ax.plot(x, correction.predict(x[:, None]), "k-", lw=1.8, label=f"fitted correction ({correction.family})")
     ax.set_xlabel(candidate.replace("_", " "), fontsize=10)
-    ax.set_ylabel(f"residual, measured − nominal ({rep['unit']})", fontsize=10)
+    ax.set_ylabel(f"residual, data − nominal model ({rep['unit']})", fontsize=10)
     ax.legend(fontsize=9, loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=3, frameon=False)
     return ax
 

@@ -94,16 +94,16 @@ def data_facts(d) -> dict:
 
 
 def rut_comparison(d, result) -> pd.DataFrame:
-    """Measured and modelled rut depth per (wheel_path, station, cycles) at the measurement epochs, with the
-    modelled deformation of each layer; residual = measured − modelled."""
-    meas = _need(d, "rutting", "rutting.csv")[KEYS + ["rut_depth_mm"]].rename(columns={"rut_depth_mm": "measured"})
+    """The data's and the model's rut depth per (wheel_path, station, cycles) at the epochs of rutting.csv, with
+    the modelled deformation of each layer; residual = data − modelled."""
+    meas = _need(d, "rutting", "rutting.csv")[KEYS + ["rut_depth_mm"]].rename(columns={"rut_depth_mm": "data"})
     layer_cols = [c for c in result.stations.columns if c.startswith("rut_") and c != "rut_depth_mm"]
     model = result.stations[KEYS + ["rut_depth_mm"] + layer_cols].rename(columns={"rut_depth_mm": "modelled"})
     out = meas.merge(model, on=KEYS, how="inner")
     if out.empty:
         raise ValueError("the model run has none of the measurement epochs of rutting.csv; run it with "
                          "epochs=d.rutting.cycles")
-    out["residual"] = out.measured - out.modelled
+    out["residual"] = out["data"] - out.modelled
     return out.set_index(KEYS).sort_index()
 
 
@@ -122,7 +122,7 @@ def wear_ratio(table, d, column) -> float:
     return float(by["steel"] / by["air"])
 
 
-def measured_iri(d, roughness=None) -> pd.DataFrame:
+def data_iri(d, roughness=None) -> pd.DataFrame:
     """IRI (m/km) of every profile epoch of the data: wheel_path, cycles, iri_m_km."""
     roughness = iri if roughness is None else roughness
     rows = []
@@ -142,13 +142,13 @@ def mismatch_table(d, result, name="model") -> pd.DataFrame:
     rc = rut_comparison(d, result).reset_index()
     last = rc.cycles.max()
     half = rc.cycles.unique()[np.argmin(np.abs(rc.cycles.unique() - last / 2))]
-    iri_m = measured_iri(d)
+    iri_m = data_iri(d)
     for wp in sorted(rc.wheel_path.unique()):
         g = rc[rc.wheel_path == wp]
         end, mid = g[g.cycles == last], g[g.cycles == half]
         rate = lambda col: (end[col].mean() - mid[col].mean()) / ((last - half) / 1e6)  # noqa: E731
-        rows += [("mean rut depth (mm)", wp, end.modelled.mean(), end.measured.mean()),
-                 ("rut rate, second half (mm per million cycles)", wp, rate("modelled"), rate("measured"))]
+        rows += [("mean rut depth (mm)", wp, end.modelled.mean(), end["data"].mean()),
+                 ("rut rate, second half (mm per million cycles)", wp, rate("modelled"), rate("data"))]
         mi = result.paths[(result.paths.wheel_path == wp)]
         di = iri_m[iri_m.wheel_path == wp]
         if len(di):
@@ -162,7 +162,7 @@ def mismatch_table(d, result, name="model") -> pd.DataFrame:
                              float(c[c.initiation == ini].crack_length_m.sum())))
     if has_suspensions(d):
         rows.append(("wear ratio steel/air (rut depth)", "both", wear_ratio(rc, d, "modelled"),
-                     wear_ratio(rc, d, "measured")))
+                     wear_ratio(rc, d, "data")))
     out = pd.DataFrame(rows, columns=["observable", "wheel_path", name, "data"])
     out["error_model_minus_data"] = out[name] - out["data"]
     return out
@@ -171,14 +171,14 @@ def mismatch_table(d, result, name="model") -> pd.DataFrame:
 def rut_errors(d, runs: dict, cycles_min=0, cycles_max=np.inf) -> pd.DataFrame:
     """`wlppm.validation.error_table` of the rut depth of each named run over the epochs in
     [cycles_min, cycles_max] (the initial epoch, rut 0 by definition, is left out)."""
-    preds, measured = {}, None
+    preds, values = {}, None
     for name, result in runs.items():
         rc = rut_comparison(d, result)
         c = rc.index.get_level_values("cycles")
         rc = rc[(c > 0) & (c >= cycles_min) & (c <= cycles_max)]
-        measured = rc.measured if measured is None else measured
+        values = rc["data"] if values is None else values
         preds[name] = rc.modelled
-    return error_table(measured, **preds)
+    return error_table(values, **preds)
 
 
 def rut_errors_by_path(d, runs: dict, cycles_min=0, cycles_max=np.inf) -> pd.DataFrame:
@@ -192,10 +192,10 @@ def rut_errors_by_path(d, runs: dict, cycles_min=0, cycles_max=np.inf) -> pd.Dat
             c = rc.index.get_level_values("cycles")
             rc = rc[(c > 0) & (c >= cycles_min) & (c <= cycles_max)]
             last = rc[rc.index.get_level_values("cycles") == rc.index.get_level_values("cycles").max()]
-            e = error_table(rc.measured, model=rc.modelled).loc["model"]
+            e = error_table(rc["data"], model=rc.modelled).loc["model"]
             sub[name] = {"rmse": float(e["rmse"]), "bias_model_minus_data": float(e["bias"]),
                          "final_rut_model_mm": float(last.modelled.mean()),
-                         "final_rut_data_mm": float(last.measured.mean()), "n": int(e["n"])}
+                         "final_rut_data_mm": float(last["data"].mean()), "n": int(e["n"])}
         out[wp] = pd.DataFrame(sub).T
     return pd.concat(out, names=["wheel_path", "run"])
 
@@ -228,13 +228,13 @@ def wear_mechanism(d, result, contact_pressure_MPa=DEFAULT_CONTACT_PRESSURE_MPA)
     return out
 
 
-GAUGE_COLUMNS = ("gauges", "model_strain_at_gauges_microstrain", "measured_strain_microstrain",
-                 "Nf_at_gauges_model", "Nf_at_gauges_measured_strain")
+GAUGE_COLUMNS = ("gauges", "model_strain_at_gauges_microstrain", "gauge_strain_microstrain",
+                 "Nf_at_gauges_model", "Nf_at_gauge_strain")
 
 
 def fatigue_check(d, result, law=None) -> pd.DataFrame:
     """The bottom-up fatigue life at the first epoch, per wheel path, from the model's asphalt-bottom strain
-    and, where strains.csv has working ``asphalt_longitudinal`` gauges, from the measured strain at those
+    and, where strains.csv has working ``asphalt_longitudinal`` gauges, from the gauges' strain at those
     stations (same law, same modulus): median strains (microstrain) and median N_f, and the run's lives
     (`fatigue_lives`: first point, 10th percentile, median; cycles) against the design life."""
     law = law or BottomUpFatigue()
@@ -255,13 +255,13 @@ def fatigue_check(d, result, law=None) -> pd.DataFrame:
             gauge = gauge[gauge.station.isin(g.index)]
             if len(gauge):
                 at = g.loc[gauge.station.to_numpy()]
-                measured = gauge.strain_microstrain.to_numpy(float)
+                readings = gauge.strain_microstrain.to_numpy(float)
                 row |= {"gauges": int(len(gauge)),
                         "model_strain_at_gauges_microstrain": float(np.median(at.asphalt_bottom_strain_microstrain)),
-                        "measured_strain_microstrain": float(np.median(measured)),
+                        "gauge_strain_microstrain": float(np.median(readings)),
                         "Nf_at_gauges_model": float(np.median(shell(at.asphalt_bottom_strain_microstrain,
                                                                      at.asphalt_modulus_MPa))),
-                        "Nf_at_gauges_measured_strain": float(np.median(shell(measured, at.asphalt_modulus_MPa)))}
+                        "Nf_at_gauge_strain": float(np.median(shell(readings, at.asphalt_modulus_MPa)))}
         for key in GAUGE_COLUMNS:  # NaN (not absent) without working asphalt gauges: the table keeps its shape
             row.setdefault(key, np.nan)
         row |= {key: float(fail.loc[wp, key]) for key in ("life_first_point", "life_p10", "life_median")}
@@ -308,7 +308,7 @@ def fit_rut_models(d, nominal, train_max_cycles, rho_grid=np.logspace(-3, 3, 25)
     train = rc[(c > 0) & (c <= train_max_cycles)]
     if len(train) < 4:
         raise ValueError(f"too few rut measurements (n={len(train)}) up to {train_max_cycles} cycles to fit")
-    y = train.measured.to_numpy()
+    y = train["data"].to_numpy()
     base = np.column_stack([train.rut_asphalt_mm, train.rut_subgrade_mm])
     coef, _ = nnls(base, y)
     out = {"collop_cebon": {"asphalt_factor": float(coef[0]), "subgrade_factor": float(coef[1]),
@@ -334,8 +334,8 @@ def fit_rut_models(d, nominal, train_max_cycles, rho_grid=np.logspace(-3, 3, 25)
     return out
 
 
-def _rmse(measured, predicted) -> float:
-    return float(error_table(measured, fit=predicted).at["fit", "rmse"])
+def _rmse(values, predicted) -> float:
+    return float(error_table(values, fit=predicted).at["fit", "rmse"])
 
 
 def fitted_damage(fit: dict) -> tuple:
@@ -762,7 +762,7 @@ def calibration_table(d, nominal, fit: dict, train_max_cycles, n_boot=200, seed=
     g = fit["granular"]
     base = granular_prediction(nominal.blocks, 1.0, g["rho_factor"]).reindex(train.index).to_numpy()
     X = np.column_stack([train.rut_asphalt_mm, train.rut_subgrade_mm, base])
-    y = train.measured.to_numpy()
+    y = train["data"].to_numpy()
     groups = pd.MultiIndex.from_arrays([train.index.get_level_values("wheel_path"),
                                         train.index.get_level_values("station")])
     codes, uniques = pd.factorize(groups)
@@ -844,7 +844,7 @@ def roughness_figure(result, d=None, roughness=None, ax=None):
     for i, (wp, g) in enumerate(result.paths.groupby("wheel_path")):
         ax.plot(g.cycles / 1e6, g.iri_m_km, color=f"C{i}", label=f"{wp}: model")
     if d is not None and roughness is not None:
-        for i, (wp, g) in enumerate(measured_iri(d, roughness).groupby("wheel_path")):
+        for i, (wp, g) in enumerate(data_iri(d, roughness).groupby("wheel_path")):
             ax.plot(g.cycles / 1e6, g.iri_m_km, "o", color=f"C{i}", ms=4,
                     label=f"{wp}: IRI of profiles ({d.label('profiles.csv')})")
     ax.set(xlabel="load cycles (millions)", ylabel="IRI (m/km)")
@@ -1261,8 +1261,8 @@ def gauge_view(d, fatigue):
     f["gauges"] = [MISSING if pd.isna(n) else str(int(n)) for n in f.gauges]
     return report.table(f, {
         "wheel_path": "wheel path", "gauges": "gauges", "model_strain_at_gauges_microstrain": "model strain (µε)",
-        "measured_strain_microstrain": "gauge strain (µε)", "Nf_at_gauges_model": "Shell life, model strain (cycles)",
-        "Nf_at_gauges_measured_strain": "Shell life, gauge strain (cycles)"},
+        "gauge_strain_microstrain": "gauge strain (µε)", "Nf_at_gauges_model": "Shell life, model strain (cycles)",
+        "Nf_at_gauge_strain": "Shell life, gauge strain (cycles)"},
         caption=f"Asphalt strain at the strain-gauge stations at the first epoch, from the model and from the gauge "
                 f"records ({data_status(d, 'strains.csv')}), and the Shell life of each")
 
@@ -1691,14 +1691,14 @@ def prose_fatigue(d, runs) -> str:
 
 
 def prose_gauges(d, fatigue) -> str:
-    g = fatigue.dropna(subset=["measured_strain_microstrain"])
+    g = fatigue.dropna(subset=["gauge_strain_microstrain"])
     if g.empty:
         return "strains.csv has no working asphalt longitudinal gauge at the first epoch: no comparison."
     def each(col):
         return _each(d, lambda wp: f"{_n(g.loc[wp, col])} µε" if wp in g.index else MISSING)
 
     return (f"At the strain-gauge stations the model's strain is {each('model_strain_at_gauges_microstrain')}"
-            f" against {each('measured_strain_microstrain')}"
+            f" against {each('gauge_strain_microstrain')}"
             f" in the gauge records ({d.label('strains.csv')}), and with the recorded strain the same law gives a "
             "median life several times longer (table below): the level of the strain, not the law's units, drives "
             "the early failure.")
@@ -1783,7 +1783,7 @@ def prose_feedback(d, feedback) -> str:
 
 
 def prose_mismatch(d, runs) -> str:
-    iri_d = measured_iri(d).sort_values("cycles").groupby("wheel_path").iri_m_km
+    iri_d = data_iri(d).sort_values("cycles").groupby("wheel_path").iri_m_km
     iri_m = runs.nominal.paths.sort_values("cycles").groupby("wheel_path").iri_m_km
     e = rut_errors(d, {PUBLISHED: runs.nominal}, 1)
     return (f"Over every station and epoch the rut error of the published model is {_n(e.rmse.iloc[0])} mm RMSE. "

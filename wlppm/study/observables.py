@@ -1,9 +1,9 @@
 """The observables of a data folder against a model run, with the candidate explanations of their residuals.
 
-Each observable (`OBSERVABLES`) compares a measured series of the folder (rut depth, strains, suspension
-deflection, ...) with the same quantity of a model run (`NominalRun`: the published sub-models, or the tables of
-any whole-life run, `whole_life_tables`), row by row, beside the candidates that may explain the residual. The
-residuals command (`wlppm.study.residuals`), the damage chapter and the closing chapter use them.
+Each observable (`OBSERVABLES`) compares a series of the folder, measured or reconstructed (rut depth, strains,
+suspension deflection, ...), with the same quantity of a model run (`NominalRun`: the published sub-models, or the
+tables of any whole-life run, `whole_life_tables`), row by row, beside the candidates that may explain the residual.
+The residuals command (`wlppm.study.residuals`), the damage chapter and the closing chapter use them.
 """
 
 from __future__ import annotations
@@ -217,7 +217,7 @@ def _obs_rut_increment(d, run):
     cols = ["rut_depth_mm"] + (["rut_asphalt_mm"] if "rut_asphalt_mm" in pred.columns else [])
     keys = meas.reset_index(drop=True)
     model = pd.DataFrame({c: _interp_in_cycles(pred, c, keys, ["wheel_path", "station"]) for c in cols})
-    both = pd.concat([keys[["wheel_path", "cycles", "rut_depth_mm"]].rename(columns={"rut_depth_mm": "measured"}),
+    both = pd.concat([keys[["wheel_path", "cycles", "rut_depth_mm"]].rename(columns={"rut_depth_mm": "data"}),
                       model.add_prefix("model_")], axis=1)
     mean = both.groupby(["wheel_path", "cycles"]).mean().reset_index()
     diff = mean.groupby("wheel_path")[[c for c in mean.columns if c not in ("wheel_path", "cycles")]].diff()
@@ -240,7 +240,7 @@ def _obs_rut_increment(d, run):
         if "mean_asphalt_temperature_C" in cand.columns:
             anomaly = cand["mean_asphalt_temperature_C"] - cand["mean_asphalt_temperature_C"].mean()
             cand["model_asphalt_flow_increment_x_temperature_anomaly"] = cand["model_asphalt_flow_increment_mm"] * anomaly
-    return t["measured"], t["model_rut_depth_mm"], cand
+    return t["data"], t["model_rut_depth_mm"], cand
 
 
 def _obs_strains(d, run):
@@ -298,7 +298,7 @@ def _obs_profile_change(d, run):
     last_c = prof.groupby("wheel_path")["cycles"].transform("max")
     first = prof[prof["cycles"] == first_c].set_index(["wheel_path", "distance_m"])["elevation_mm"]
     last = prof[prof["cycles"] == last_c].set_index(["wheel_path", "distance_m"], drop=False).sort_index()
-    measured = last["elevation_mm"] - first.reindex(last.index)
+    change = last["elevation_mm"] - first.reindex(last.index)
     pred = need_table(run_table(run, "profiles"), "a model run with a 'profiles' table", "profile_change")
     predicted = np.full(len(last), np.nan)
     for path, loc in _positions(last, "wheel_path").items():
@@ -321,7 +321,7 @@ def _obs_profile_change(d, run):
     susp = run_table(run, "suspension")
     if susp is not None and "wheel_force_kN" in susp.columns:
         cand["model_wheel_force_kN"] = _interp_on_lap(d, susp, "wheel_force_kN", last)
-    return measured.astype(float), pd.Series(predicted, index=last.index), cand
+    return change.astype(float), pd.Series(predicted, index=last.index), cand
 
 
 def _obs_basecourse_thickness(d, run):
@@ -399,17 +399,17 @@ def _obs_profile_change_panel(d, run):
             x = keys["distance_m"].to_numpy(float)
             rows.append(pd.DataFrame({
                 "wheel_path": path, "station": _nearest_station(d, keys, x).get_level_values("station"), "cycles": c,
-                "measured": m["elevation_mm"].to_numpy(float) - first.reindex(x).to_numpy(float),
+                "data": m["elevation_mm"].to_numpy(float) - first.reindex(x).to_numpy(float),
                 "predicted": _interp_on_lap(d, r1, "elevation_mm", keys) - _interp_on_lap(d, r0, "elevation_mm", keys)}))
     if not rows:
         raise ValueError("observable 'profile_change_panel' needs the run's profiles of the folder's wheel paths")
-    t = pd.concat(rows).groupby(["wheel_path", "station", "cycles"])[["measured", "predicted"]].mean()
+    t = pd.concat(rows).groupby(["wheel_path", "station", "cycles"])[["data", "predicted"]].mean()
     keys = t.index.to_frame(index=False).set_index(t.index)
     cand = _panel_candidates(d, run, keys)
-    return t["measured"], t["predicted"], cand
+    return t["data"], t["predicted"], cand
 
 
-#: observable -> builder(d, run) -> (measured Series, predicted Series, candidates DataFrame), same index
+#: observable -> builder(d, run) -> (data Series, predicted Series, candidates DataFrame), same index
 OBSERVABLES = {
     "basecourse_thickness": _obs_basecourse_thickness,
     "rut_depth": _obs_rut_depth,
@@ -482,10 +482,10 @@ def observable_builder(observable: str):
 
 
 def observation(d, observable: str, run=None) -> pd.DataFrame:
-    """Measured and modelled values of `observable` and the residual (measured − modelled), one row per
+    """The data's and the model's values of `observable` and the residual (data − model), one row per
     measurement (the index the candidates share). ``run``: a model run (``nominal_run(d)`` when None)."""
-    measured, predicted, _ = observable_builder(observable)(d, nominal_run(d) if run is None else run)
-    return pd.DataFrame({"measured": measured, "predicted": predicted, "residual": measured - predicted})
+    values, predicted, _ = observable_builder(observable)(d, nominal_run(d) if run is None else run)
+    return pd.DataFrame({"data": values, "predicted": predicted, "residual": values - predicted})
 
 
 def candidates(d, observable: str, run=None) -> pd.DataFrame:

@@ -18,28 +18,35 @@ from wlppm import data
 from wlppm.study import tracing_plan as plan
 from wlppm.study.observables import (NULLS, OBSERVABLE_FILES, OBSERVABLE_NULL, OBSERVABLE_UNITS, OBSERVABLES,
                                      nominal_run, observable_builder, rows_used)
+from wlppm.study.report import typeset
 from wlppm.study.tracing_plan import NULL_SCHEMES
 from wlppm.validation import TRACE_COLUMNS, LoopClosure, error_table, fit_correction, trace
 from wlppm.validation.correction import FAMILIES
 
 
 #: the sign conventions of the error table and of the residual `trace` explains
-SIGN_CONVENTION = ("bias = mean(prediction - measured), so bias < 0 is an under-prediction; "
-                   "residual = measured - prediction (what the candidates explain)")
+SIGN_CONVENTION = ("bias = mean(prediction - data), so bias < 0 is an under-prediction; "
+                   "residual = data - prediction (what the candidates explain)")
+
+
+def _series(d, file: str) -> str:
+    """'rutting.csv (reconstructed)': the file an observable reads and its provenance status."""
+    status = d.metadata.get("provenance", {}).get(file, {}).get("status", "provenance not stated")
+    return f"{file} ({status})"
 
 
 def residual_report(d, observable: str, run=None, *, seed: int = 0, n_permutations: int = 1999,
                     alpha: float = 0.05, null: str | None = None, candidates: str = "systematic",
                     influence: bool = True) -> dict:
-    """Error table of the run against the measurements and the traced candidates of `observable`'s residual.
+    """Error table of the run against the folder's data and the traced candidates of `observable`'s residual.
 
     ``null``: None (default) for the observable's documented null (`tracing_plan.NULL_SCHEMES`: rotation round
     a lap, blocks in time, the panel null, studentised rows), or one of the older `NULLS` (lap, wheel_path,
     exchangeable). ``candidates``: "systematic" (default: the candidate set built by rule,
     `tracing_plan.systematic_candidates`) or "basic" (the builder's columns only).
-    Returns ``{"observable", "unit", "null", "scheme" (the documented scheme as a dict, or None), "errors":
+    Returns ``{"observable", "unit", "null", "series" (the file and its provenance status), "scheme" (the documented scheme as a dict, or None), "errors":
     DataFrame, "trace": DataFrame, "summary": str, "frame": DataFrame, "rows": str, "n_candidates",
-    "catalogue", "traced": DataFrame}`` (frame: measured, predicted, residual and the builder's candidates, row by row;
+    "catalogue", "traced": DataFrame}`` (frame: data, predicted, residual and the builder's candidates, row by row;
     traced: the residual that was traced, as ``residual``, beside the candidate set it was traced on; rows:
     which rows are compared, `rows_used`; catalogue: what each systematic candidate was built from,
     `build_candidates`).
@@ -49,9 +56,9 @@ def residual_report(d, observable: str, run=None, *, seed: int = 0, n_permutatio
     if null is not None and null not in NULLS:
         raise ValueError(f"null={null!r}: expected None (the documented scheme) or one of {', '.join(NULLS)}")
     run = nominal_run(d) if run is None else run
-    measured, predicted, cand = observable_builder(observable)(d, run)
-    residual = measured - predicted
-    errors = error_table(measured, nominal=predicted)
+    values, predicted, cand = observable_builder(observable)(d, run)
+    residual = values - predicted
+    errors = error_table(values, nominal=predicted)
     scheme = NULL_SCHEMES.get(observable) if null is None else None
     if scheme is None:
         null = OBSERVABLE_NULL.get(observable, "exchangeable") if null is None else null
@@ -65,9 +72,9 @@ def residual_report(d, observable: str, run=None, *, seed: int = 0, n_permutatio
         traced, traced_res, traced_cand = plan.trace_observable(
             residual, cand, observable, systematic=candidates == "systematic", seed=seed,
             n_permutations=n_permutations, alpha=alpha, influence=influence)
-    frame = pd.DataFrame({"measured": measured, "predicted": predicted, "residual": residual}).join(cand)
+    frame = pd.DataFrame({"data": values, "predicted": predicted, "residual": residual}).join(cand)
     return {"observable": observable, "unit": OBSERVABLE_UNITS[observable], "null": null,
-            "scheme": None if scheme is None else scheme.as_dict(), "errors": errors, "trace": traced,
+            "series": _series(d, OBSERVABLE_FILES[observable]), "scheme": None if scheme is None else scheme.as_dict(), "errors": errors, "trace": traced,
             "summary": traced.attrs["summary"], "frame": frame, "rows": rows_used(d, observable, traced.attrs["n"]),
             "n_candidates": int(traced.attrs["n_candidates"]), "catalogue": traced_cand.attrs.get("catalogue"),
             "traced": traced_cand.assign(residual=traced_res)}
@@ -289,9 +296,10 @@ def plot_trace(d, report: dict, candidate: str | None = None, ax=None):
     coef = t.at[candidate, "coefficient"]
     xm, ym = frame[candidate].mean(), frame["residual"].mean()
     ax.plot(x, ym + coef * (x - xm), "k-", lw=1.5,
-            label=f"traced: {coef:.3g} {report['unit']} per unit, {t.at[candidate, 'share']:.0%} of the variance")
+            label=typeset(f"traced: {coef:.3g} {report['unit']} per unit, {t.at[candidate, 'share']:.0%} of the "
+                          "variance"))
     ax.set_xlabel(candidate)
-    ax.set_ylabel(f"residual, measured − nominal ({report['unit']})")
+    ax.set_ylabel(f"residual, data − nominal model ({report['unit']})")
     ax.legend(fontsize=8)
     return ax
 
@@ -344,7 +352,7 @@ def run_cli(args) -> int:
             doc[name] = {"unit": rep["unit"], "null": rep["null"], "null_scheme": rep["scheme"],
                          "null_description": rep["trace"].attrs["null_description"],
                          "n_candidates": rep["n_candidates"], "summary": rep["summary"], "n": rep["trace"].attrs["n"],
-                         "rows": rep["rows"], "sign_convention": SIGN_CONVENTION,
+                         "rows": rep["rows"], "series": rep["series"], "sign_convention": SIGN_CONVENTION,
                          "without_influential": _jsonable(rep["trace"].attrs["without_influential"]),
                          "first_stage": rep.get("first_stage"),
                          "errors": json.loads(rep["errors"].reset_index().to_json(orient="records")),
@@ -392,7 +400,7 @@ def format_report(rep: dict, wide: bool = False) -> str:
     if not wide:
         used = used.head(15)
     family = rep.get("family")
-    lines = [f"rows: {rep['rows']}", f"sign: {SIGN_CONVENTION}", f"\nerror of the nominal model ({rep['unit']}):",
+    lines = [f"rows: {rep['rows']}", f"data: {rep['series']}", f"sign: {SIGN_CONVENTION}", f"\nerror of the nominal model ({rep['unit']}):",
              rep["errors"].to_string(float_format=lambda v: f"{v:.4g}"),
              f"\nnull: {t.attrs['null_description']}" + (f" ({rep['scheme']['why']})" if rep.get("scheme") else ""),
              f"candidates: {rep.get('n_candidates', t.attrs['n_candidates'])} in this observable's family"

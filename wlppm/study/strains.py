@@ -1,5 +1,5 @@
-"""The strain chapter (book/strains.ipynb): modelled against measured strains at the instrumented section (seed
-paper section 4.4).
+"""The strain chapter (book/strains.ipynb): modelled strains against the gauge readings at the instrumented section
+(seed paper section 4.4).
 
 `strain_comparison` puts every gauge reading of strains.csv (start of the test) beside the strains that the
 response models predict at the gauge (`wlppm.response.gauges.predict_gauges`) with the static wheel load and
@@ -36,7 +36,7 @@ def strain_comparison(d, models=None, contact_pressure_MPa: float = DEFAULT_CONT
 
     models: {label: (response model, gauge stations with their moduli)}; default `default_models` (linear
     elastic with the layered back-calculation, stress dependent with its own back-calculation of the bowls).
-    Columns: wheel_path, station, chainage_m, gauge, depth_mm, measured, wheel_force_kN and
+    Columns: wheel_path, station, chainage_m, gauge, depth_mm, reading, wheel_force_kN and
     ``<label>_static`` / ``<label>_dynamic`` (microstrain)."""
     if d.strains is None:
         raise ValueError("strains.csv is absent from the data folder")
@@ -46,7 +46,7 @@ def strain_comparison(d, models=None, contact_pressure_MPa: float = DEFAULT_CONT
     first = next(iter(models.values()))[1]
     table = strains[["wheel_path", "station", "gauge", "depth_mm"]].merge(
         first[["wheel_path", "station", "chainage_m"]], on=["wheel_path", "station"], how="left")
-    table["measured"] = strains["strain_microstrain"].to_numpy(float)
+    table["reading"] = strains["strain_microstrain"].to_numpy(float)
     force = dict(zip(zip(first["wheel_path"], first["station"]), station_wheel_force(d, first)))
     table["wheel_force_kN"] = [force[k] for k in zip(table["wheel_path"], table["station"])]
     for label, (model, stations) in models.items():
@@ -72,20 +72,20 @@ def default_models(d, linear: pd.DataFrame | None = None, nonlinear: pd.DataFram
 
 
 def error_by_gauge(table: pd.DataFrame, predictions) -> pd.DataFrame:
-    """Per gauge type and prediction: gauges used (failed ones skipped), mean measured and predicted, bias
-    (predicted - measured), RMSE (microstrain), relative RMSE (RMSE / rms of the readings, %) and the mean ratio
-    measured/predicted."""
+    """Per gauge type and prediction: gauges used (failed ones skipped), mean reading and predicted, bias
+    (predicted - reading), RMSE (microstrain), relative RMSE (RMSE / rms of the readings, %) and the mean ratio
+    reading/predicted."""
     rows = []
     for gauge, g in table.groupby("gauge", sort=False):
-        ok = g["measured"].notna()
-        m = g.loc[ok, "measured"]
+        ok = g["reading"].notna()
+        m = g.loc[ok, "reading"]
         errors = error_table(m, **{col: g.loc[ok, col] for col in predictions})
         for col in predictions:
             p, e = g.loc[ok, col], errors.loc[col]
-            rows.append({"gauge": gauge, "prediction": col, "n": int(ok.sum()), "measured_mean": m.mean(),
+            rows.append({"gauge": gauge, "prediction": col, "n": int(ok.sum()), "reading_mean": m.mean(),
                          "predicted_mean": p.mean(), "bias": e["bias"], "rmse": e["rmse"],
                          "relative_rmse_pct": 100 * e["rmse"] / float(np.sqrt(np.mean(m**2))),
-                         "ratio_measured_predicted": (m / p).mean()})
+                         "ratio_reading_predicted": (m / p).mean()})
     return pd.DataFrame(rows).set_index(["gauge", "prediction"])
 
 
@@ -171,7 +171,7 @@ def asphalt_compression(table: pd.DataFrame, nonlinear: pd.DataFrame, column: st
         s = _station_system(row.iloc[0])
         s.converge(DEFAULT_CONTACT_PRESSURE_MPA, contact_radius_m(static_kN))
         rows.append({"wheel_path": t["wheel_path"], "station": int(t["station"]), "predicted": t[column],
-                     "data": t["measured"], "asphalt_modulus_MPa": float(s.sub_moduli_MPa[0]),
+                     "data": t["reading"], "asphalt_modulus_MPa": float(s.sub_moduli_MPa[0]),
                      "top_basecourse_modulus_MPa": float(s.sub_moduli_MPa[1])})
     return pd.DataFrame(rows, columns=["wheel_path", "station", "predicted", "data", "asphalt_modulus_MPa",
                                        "top_basecourse_modulus_MPa"])
@@ -370,7 +370,7 @@ def response_history_figure(d, model, stations: pd.DataFrame, half_width_m: floa
     return fig
 
 
-def gauge_figure(d, table: pd.DataFrame, gauge: str, columns: dict, measured_label: str = "readings"):
+def gauge_figure(d, table: pd.DataFrame, gauge: str, columns: dict, reading_label: str = "readings"):
     """One gauge type (seed Figs. 10-15: strain against station): one panel per wheel path, the readings as
     markers and each ``{label: column}`` of `table` as a line; panel titles name the paper figure of the path's
     suspension; legend below."""
@@ -378,7 +378,7 @@ def gauge_figure(d, table: pd.DataFrame, gauge: str, columns: dict, measured_lab
     fig, axes = _panels(len(paths), 3.0, sharey=True)
     for ax, wp in zip(axes, paths):
         g = table[(table["gauge"] == gauge) & (table["wheel_path"] == wp)].sort_values("station")
-        ax.plot(g["station"], g["measured"], "ko", label=measured_label)
+        ax.plot(g["station"], g["reading"], "ko", label=reading_label)
         for (label, col), style in zip(columns.items(), ("-s", "--^", ":v", "-.d")):
             ax.plot(g["station"], g[col], style, label=label, ms=4)
         fig_no = PAPER_FIGURE.get((gauge, d.path_info(wp).get("suspension")))
@@ -407,13 +407,13 @@ def error_tables(err: pd.DataFrame, readings: str = "readings"):
     words for the captions, with their provenance (e.g. "readings (reconstructed)")."""
     e = _in_words(err)
     means = report.table(e, {"gauge": "gauge", "prediction": "prediction", "n": "gauges used",
-                             "measured_mean": "mean reading (microstrain)",
+                             "reading_mean": "mean reading (microstrain)",
                              "predicted_mean": "mean predicted (microstrain)"}, digits=3,
                          caption=f"Mean gauge {readings} and predicted strains per gauge type and prediction, "
                                  "failed gauges skipped")
     errors = report.table(e, {"gauge": "gauge", "prediction": "prediction", "bias": "bias (microstrain)",
                               "rmse": "RMSE (microstrain)", "relative_rmse_pct": "RMSE / rms reading (%)",
-                              "ratio_measured_predicted": "reading / predicted, mean"}, digits=3,
+                              "ratio_reading_predicted": "reading / predicted, mean"}, digits=3,
                           caption=f"Error of each prediction against the gauge {readings}, per gauge type")
     return means, errors
 
@@ -431,11 +431,11 @@ def loop_figure(table: pd.DataFrame, columns: dict):
     """Predicted against gauge reading, one panel per gauge type, for each ``{label: column}``; the 1:1 line."""
     fig, axes = _panels(len(GAUGES), 2.9)
     for ax, gauge in zip(axes, GAUGES):
-        g = table[(table["gauge"] == gauge) & table["measured"].notna()]
+        g = table[(table["gauge"] == gauge) & table["reading"].notna()]
         for (label, col), marker in zip(columns.items(), ("o", "^", "s")):
-            ax.plot(g["measured"], g[col], marker, ms=4, mfc="none", label=label)
-        lim = np.array([min(g["measured"].min(), *(g[c].min() for c in columns.values())),
-                        max(g["measured"].max(), *(g[c].max() for c in columns.values()))])
+            ax.plot(g["reading"], g[col], marker, ms=4, mfc="none", label=label)
+        lim = np.array([min(g["reading"].min(), *(g[c].min() for c in columns.values())),
+                        max(g["reading"].max(), *(g[c].max() for c in columns.values()))])
         ax.plot(lim, lim, "k-", lw=0.8, label="predicted = reading")
         ax.set(title=gauge.split("_")[0], xlabel="reading (microstrain)")
         ax.locator_params(nbins=4)
@@ -482,12 +482,12 @@ def noise_floor_check(d, table: pd.DataFrame, column: str = "stress_dependent_dy
         return None
     rng = np.random.default_rng(seed)
     rows = []
-    for gauge, g in table[table["measured"].notna()].groupby("gauge", sort=False):
+    for gauge, g in table[table["reading"].notna()].groupby("gauge", sort=False):
         sd = np.hypot(noise["reading_ue"][gauge], noise["gauge_factor_cov"] * g[column].to_numpy(float))
         draws = np.sqrt(np.mean((sd * rng.standard_normal((n_draws, sd.size))) ** 2, axis=1))
         lo, med, hi = np.quantile(draws, [0.025, 0.5, 0.975])
-        rmse = float(np.sqrt(np.mean((g[column] - g["measured"]) ** 2)))
-        rmse_lin = float(np.sqrt(np.mean((g["layered_elastic_dynamic"] - g["measured"]) ** 2)))
+        rmse = float(np.sqrt(np.mean((g[column] - g["reading"]) ** 2)))
+        rmse_lin = float(np.sqrt(np.mean((g["layered_elastic_dynamic"] - g["reading"]) ** 2)))
         rows.append({"gauge": gauge, "n": len(g), "floor": med, "lo": lo, "hi": hi, "rmse": rmse,
                      "rmse_linear": rmse_lin, "covers": bool(lo <= rmse <= hi)})
     return pd.DataFrame(rows)
@@ -630,7 +630,7 @@ def glance_rows(d, err=None, loop=None, floor=None, alva=None) -> list[dict]:
                if effect else "–")
     rows = []
     if err is not None:
-        ratio = err["ratio_measured_predicted"].xs("layered_elastic_dynamic", level="prediction")
+        ratio = err["ratio_reading_predicted"].xs("layered_elastic_dynamic", level="prediction")
         for gauge, figs, paper in (("asphalt_longitudinal", "Figs. 10–11", "lower"),
                                    ("subgrade_vertical", "Figs. 14–15", "higher")):
             v = float(ratio[gauge])

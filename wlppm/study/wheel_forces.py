@@ -126,7 +126,7 @@ def path_inputs(d, wheel_path: str, cycles: int = 0):
     return lap.elevation_mm.to_numpy() / 1e3, spacing, float(info["speed_kmh"])
 
 
-def measured_deflection(d, wheel_path: str, n_points: int):
+def recorded_deflection(d, wheel_path: str, n_points: int):
     """The recorded suspension deflection of a wheel path (mm, suspension.csv) at the profile points."""
     if d.suspension is None:
         raise ValueError("the data set has no suspension.csv")
@@ -136,13 +136,13 @@ def measured_deflection(d, wheel_path: str, n_points: int):
     return s.suspension_deflection_mm.to_numpy()
 
 
-def deflection_errors(model_mm, measured_mm) -> dict:
+def deflection_errors(model_mm, record_mm) -> dict:
     """rmse_mm and correlation (`wlppm.validation.error_table`) and peak_error_mm (largest |model| minus largest
-    |measured|: negative when the model under-predicts the largest displacements) of two deflection series."""
+    |record|: negative when the model under-predicts the largest displacements) of two deflection series."""
     a = np.asarray(model_mm, dtype=float)
-    b = np.asarray(measured_mm, dtype=float)
+    b = np.asarray(record_mm, dtype=float)
     if a.shape != b.shape or a.ndim != 1 or a.size < 3:
-        raise ValueError(f"model and measured deflections must be 1-D and of equal length, got {a.shape}, {b.shape}")
+        raise ValueError(f"model and recorded deflections must be 1-D and of equal length, got {a.shape}, {b.shape}")
     e = error_table(b, model=a).loc["model"]
     return {"rmse_mm": float(e["rmse"]), "correlation": float(e["correlation"]),
             "peak_error_mm": float(np.max(np.abs(a)) - np.max(np.abs(b)))}
@@ -163,14 +163,14 @@ class ScoredIdentification(IdentificationResult):
 def scored(res: IdentificationResult, initial_mm=None) -> ScoredIdentification:
     """`res` with its deflection errors; `initial_mm`: the deflection of the initial estimates that "before"
     refers to (default the lap of `res`'s own start values)."""
-    measured = res.measured_mm
+    record = res.record_mm
     before = res.lap_before.suspension_deflection_mm if initial_mm is None else np.asarray(initial_mm, float)
     after = res.lap_after.suspension_deflection_mm
     held = None if res.fit_mask is None or res.fit_mask.all() else ~res.fit_mask
     return ScoredIdentification(
-        **vars(res), before=deflection_errors(before, measured), after=deflection_errors(after, measured),
-        test_before=None if held is None else deflection_errors(before[held], measured[held]),
-        test_after=None if held is None else deflection_errors(after[held], measured[held]))
+        **vars(res), before=deflection_errors(before, record), after=deflection_errors(after, record),
+        test_before=None if held is None else deflection_errors(before[held], record[held]),
+        test_after=None if held is None else deflection_errors(after[held], record[held]))
 
 
 def identify_path(d, wheel_path: str, fit: str | None = None, start: dict | None = None,
@@ -184,10 +184,10 @@ def identify_path(d, wheel_path: str, fit: str | None = None, start: dict | None
     kind = d.path_info(wheel_path)["suspension"]
     spec = FITS[fit or kind]
     y, dx, speed = path_inputs(d, wheel_path)
-    measured = measured_deflection(d, wheel_path, y.size)
+    record = recorded_deflection(d, wheel_path, y.size)
     params = d.vehicles[wheel_path] if start is None else start
     mask = None if n_blocks is None else holdout_masks(y.size, n_blocks)
-    res = identify(params, y, dx, speed, measured, spec["names"], ties=spec["ties"], fit_mask=mask)
+    res = identify(params, y, dx, speed, record, spec["names"], ties=spec["ties"], fit_mask=mask)
     initial = None
     if start is not None:  # errors "before" always refer to the data set's initial estimates
         initial = simulate_lap(from_parameters(d.vehicles[wheel_path]), y, dx, speed).suspension_deflection_mm
@@ -634,7 +634,7 @@ def alternatives_table(d, results: dict) -> pd.DataFrame:
     rows = []
     for wp in d.wheel_paths:
         y, dx, speed = path_inputs(d, wp)
-        m = measured_deflection(d, wp, y.size)
+        m = recorded_deflection(d, wp, y.size)
         params = d.vehicles[wp]
         models = {
             "SLAVE, initial estimates": from_parameters(params),

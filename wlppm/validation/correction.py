@@ -10,8 +10,8 @@ quantiles, c_j all ≥ 0 or all ≤ 0 (non-negative least squares, Lawson & Hans
 With several candidates the non-linear families are additive, g = a + Σ_k g_k(x_k), fitted by backfitting
 (Hastie & Tibshirani 1990, §4.3).
 
-Additive corrections: measured ≈ predicted + g(x). Multiplicative corrections on a model term T (say one
-layer's rut increment): measured ≈ predicted + T g(x), i.e. the term is scaled by 1 + g(x); fitted as
+Additive corrections: data ≈ predicted + g(x). Multiplicative corrections on a model term T (say one
+layer's rut increment): data ≈ predicted + T g(x), i.e. the term is scaled by 1 + g(x); fitted as
 r / T ≈ g(x) with weights T².
 
 Selection: grouped K-fold cross-validation (no group in both the fit and the score) of every family; the
@@ -275,7 +275,7 @@ class Correction:
 
     ``rmse_before``/``bias_before``: of the residual as it is; ``rmse_after``/``bias_after``: of the residual
     less the correction fitted without the held-out rows (nested grouped CV; bias = mean(prediction −
-    measured), as in `error_table`); ``mse_change_se``: standard error of the change in mean squared error
+    data), as in `error_table`); ``mse_change_se``: standard error of the change in mean squared error
     (groups as clusters). ``family`` and ``parameters``: chosen and fitted on all rows; ``parameter_ci``:
     90 % bootstrap intervals over groups; ``cv_rmse``: grouped-CV RMSE of every family."""
 
@@ -345,13 +345,13 @@ class Correction:
 # the step
 
 
-def _inputs(residual, candidates, groups, measured, predicted, term):
+def _inputs(residual, candidates, groups, data, predicted, term):
     """Residual, candidate matrix (and names), group labels and scale (1 or the model term) on the rows where
     all are finite, aligned on the residual's index when they are Series."""
     if residual is None:
-        if measured is None or predicted is None:
-            raise ValueError("fit_correction needs residual=, or measured= and predicted=")
-        m = measured if isinstance(measured, pd.Series) else pd.Series(np.asarray(measured, float))
+        if data is None or predicted is None:
+            raise ValueError("fit_correction needs residual=, or data= and predicted=")
+        m = data if isinstance(data, pd.Series) else pd.Series(np.asarray(data, float))
         p = predicted if isinstance(predicted, pd.Series) else pd.Series(np.asarray(predicted, float), index=m.index)
         residual = m.astype(float) - p.reindex(m.index).astype(float)
     r = residual if isinstance(residual, pd.Series) else pd.Series(np.asarray(residual, float))
@@ -421,7 +421,7 @@ def _held_out(X, y, w, scale, groups, folds, families, names, seed):
     return out, tuple(chosen)
 
 
-def fit_correction(residual=None, candidates=None, groups=None, *, measured=None, predicted=None, term=None,
+def fit_correction(residual=None, candidates=None, groups=None, *, data=None, predicted=None, term=None,
                    families=FAMILIES, n_folds: int = 5, n_boot: int = 200, seed: int = 0,
                    nested: bool = True) -> Correction:
     """Fit a correction for a traced effect and score it on held-out groups (module docstring: families,
@@ -429,7 +429,7 @@ def fit_correction(residual=None, candidates=None, groups=None, *, measured=None
 
     Parameters
     ----------
-    residual : measured − predicted per row (Series or array); or pass `measured` and `predicted`.
+    residual : data − predicted per row (Series or array); or pass `data` and `predicted`.
     candidates : the traced candidate(s): a Series, a DataFrame (one column each) or an array on the rows.
     groups : labels per row (station, path, section, epoch): cross-validation folds are whole groups, and the
         bootstrap resamples groups. None: every row its own group.
@@ -447,7 +447,7 @@ def fit_correction(residual=None, candidates=None, groups=None, *, measured=None
     unknown = [f for f in families if f not in FAMILIES]
     if unknown:
         raise ValueError(f"families: unknown {unknown}; expected some of {', '.join(FAMILIES)}")
-    r, X, names, groups, scale = _inputs(residual, candidates, groups, measured, predicted, term)
+    r, X, names, groups, scale = _inputs(residual, candidates, groups, data, predicted, term)
     nz = scale != 0
     y, w = np.where(nz, r / np.where(nz, scale, 1.0), 0.0), scale**2
     folds = group_folds(groups, n_folds, seed)

@@ -19,7 +19,7 @@ def _as_series(values, name: str, index=None) -> pd.Series:
     if arr.ndim != 1:
         raise ValueError(f"{name}: expected a 1-d series of values, got an array of shape {arr.shape}")
     if index is not None and len(arr) != len(index):
-        raise ValueError(f"{name}: has {len(arr)} values but the measured series has {len(index)}")
+        raise ValueError(f"{name}: has {len(arr)} values but the data series has {len(index)}")
     return pd.Series(arr, index=index)
 
 
@@ -47,25 +47,26 @@ def _align(reference: pd.Series, s: pd.Series, what: str) -> pd.Series:
     return s.reindex(reference.index)
 
 
-def error_table(measured, **predictions) -> pd.DataFrame:
-    """Error of each prediction against `measured`, one row per prediction (keyword name).
+def error_table(data, **predictions) -> pd.DataFrame:
+    """Error of each prediction against the series `data` (measured or reconstructed), one row per
+    prediction (keyword name).
 
-    Columns: ``rmse`` = sqrt(mean (p − m)²), ``bias`` = mean (p − m) (prediction minus measured, so a positive
+    Columns: ``rmse`` = sqrt(mean (p − m)²), ``bias`` = mean (p − m) (prediction minus data, so a positive
     bias is an over-prediction), ``mae`` = mean |p − m|, ``r2`` = 1 − Σ(p − m)² / Σ(m − m̄)² (coefficient of
     determination of the prediction itself, not of a refitted line; negative when the prediction is worse than
-    the measured mean), ``correlation`` (Pearson), ``n`` = points used. All in the unit of the data.
+    the data's mean), ``correlation`` (Pearson), ``n`` = points used. All in the unit of the data.
 
-    Series are aligned on their index (each prediction must carry the same labels as `measured`; order does
+    Series are aligned on their index (each prediction must carry the same labels as `data`; order does
     not matter); plain arrays are taken position by position. A point is used where both values are finite,
     so failed gauges (NaN) and epochs a prediction lacks are left out of that row only.
     """
-    m = _numeric(_as_series(measured, "measured"), "measured")
+    m = _numeric(_as_series(data, "data"), "data")
     if m.index.has_duplicates:
-        raise ValueError(f"measured: its index has duplicate labels, e.g. {m.index[m.index.duplicated()][:3].tolist()}")
+        raise ValueError(f"data: its index has duplicate labels, e.g. {m.index[m.index.duplicated()][:3].tolist()}")
     if len(m) == 0 or not np.isfinite(m.to_numpy()).any():
-        raise ValueError("measured: no finite value to compare with (the series is empty or all NaN)")
+        raise ValueError("data: no finite value to compare with (the series is empty or all NaN)")
     if not predictions:
-        raise ValueError("error_table needs at least one prediction, e.g. error_table(measured, model=predicted)")
+        raise ValueError("error_table needs at least one prediction, e.g. error_table(data, model=predicted)")
     rows = {}
     for name, values in predictions.items():
         what = f"prediction {name!r}"
@@ -73,7 +74,7 @@ def error_table(measured, **predictions) -> pd.DataFrame:
         mv, pv = m.to_numpy(), p.to_numpy()
         ok = np.isfinite(mv) & np.isfinite(pv)
         if not ok.any():
-            raise ValueError(f"prediction {name!r}: no point where both it and the measured series are finite")
+            raise ValueError(f"prediction {name!r}: no point where both it and the data series are finite")
         mv, pv = mv[ok], pv[ok]
         err = pv - mv
         ss_tot = float(np.sum((mv - mv.mean()) ** 2))

@@ -617,7 +617,7 @@ def trace(residual, candidates: pd.DataFrame, seed: int = 0, n_permutations: int
 
     Parameters (per-row ones: a Series on the candidates' index, a column name of `candidates` or an array)
     ----------
-    residual : measured − modelled (any unit). candidates : DataFrame, one column per candidate (booleans and
+    residual : data − model (any unit). candidates : DataFrame, one column per candidate (booleans and
         two-level labels become 0/1 indicators). groups : the base model is one mean per group (a difference
         between groups is not tested: ``attrs['between_group_share']``); schemes act within groups.
     order, units, time : position along the line or lap, unit label, time, as the scheme needs.

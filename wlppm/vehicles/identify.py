@@ -96,7 +96,7 @@ def fit_damper(time_s, stroke_mm, force_kN, level: float = 0.95) -> dict:
 class IdentificationResult:
     """Fitted parameters (`estimates`, SI units), the parameter set with them (`params`, vehicles.json form),
     the modelled laps with the initial estimates (`lap_before`) and with the fitted parameters (`lap_after`),
-    the record they were fitted to (`measured_mm`) and the boolean `fit_mask` of the fitted points (the others
+    the record they were fitted to (`record_mm`) and the boolean `fit_mask` of the fitted points (the others
     are out of sample). `intervals`: the estimates under each covariance ({"fisher": ..., "hac": ...});
     `estimates` is the one asked for; `residual_acf1`: lag-one autocorrelation of the fitted residuals. How
     well each lap matches the record is the study's to score (`wlppm.study.wheel_forces.scored`)."""
@@ -107,7 +107,7 @@ class IdentificationResult:
     lap_after: object = field(repr=False)
     nfev: int = 0
     fit_mask: np.ndarray | None = field(default=None, repr=False)
-    measured_mm: np.ndarray | None = field(default=None, repr=False)
+    record_mm: np.ndarray | None = field(default=None, repr=False)
     intervals: dict = field(default_factory=dict, repr=False)
     residual_acf1: float = float("nan")
 
@@ -117,7 +117,7 @@ def identify(
     elevation_m,
     spacing_m: float,
     speed_kmh: float,
-    measured_deflection_mm,
+    deflection_mm,
     names,
     *,
     ties: dict | None = None,
@@ -128,7 +128,7 @@ def identify(
     covariance: str = "hac",
 ) -> IdentificationResult:
     """Fit the parameters `names` of vehicle `model` built from `params` (vehicles.json form; the start
-    values) so that its steady lap's suspension deflection matches `measured_deflection_mm` at the profile
+    values) so that its steady lap's suspension deflection matches the record `deflection_mm` at the profile
     points. `ties` {dependent: (independent, factor)} keeps dependent = factor x independent (e.g. a
     symmetric friction band). `suspension`: a kind name passed to the factory ('air', 'steel', 'linear').
     `fit_mask`: boolean per profile point, True where the residual is fitted (default all); the others are
@@ -141,7 +141,7 @@ def identify(
 
     names, ties = list(names), dict(ties or {})
     v0 = _check_names(params, names, ties)
-    measured, mask = _check_record(measured_deflection_mm, elevation_m, fit_mask, len(names))
+    record, mask = _check_record(deflection_mm, elevation_m, fit_mask, len(names))
     scale = np.array([v0[n] for n in names])
 
     def build(theta):
@@ -160,7 +160,7 @@ def identify(
         return lap
 
     def resid(theta):
-        return (run(build(theta)).suspension_deflection_mm - measured)[mask]
+        return (run(build(theta)).suspension_deflection_mm - record)[mask]
 
     sol = optimize.least_squares(resid, np.ones(len(names)), bounds=(0.05, 20.0), x_scale=1.0, diff_step=1e-2,
                                  ftol=1e-6, xtol=1e-6)
@@ -183,7 +183,7 @@ def identify(
     last.clear()
     lap_after = run(fitted)
     return IdentificationResult(estimates=intervals[covariance], params=fitted, lap_before=lap_before,
-                                lap_after=lap_after, nfev=int(sol.nfev), fit_mask=mask, measured_mm=measured,
+                                lap_after=lap_after, nfev=int(sol.nfev), fit_mask=mask, record_mm=record,
                                 intervals=intervals, residual_acf1=acf1)
 
 
@@ -203,22 +203,22 @@ def _check_names(params, names, ties) -> dict:
     return v0
 
 
-def _check_record(measured_deflection_mm, elevation_m, fit_mask, n_names):
-    """(measured deflection as floats, boolean mask of the fitted points); ValueError for a record of another
+def _check_record(deflection_mm, elevation_m, fit_mask, n_names):
+    """(the deflection record as floats, boolean mask of the fitted points); ValueError for a record of another
     length than the profile or a mask that leaves too few points to fit or to score."""
-    measured = np.asarray(measured_deflection_mm, dtype=float)
-    if measured.shape != np.shape(elevation_m):
-        raise ValueError(f"measured deflection has {measured.size} points, the profile {np.size(elevation_m)}")
+    record = np.asarray(deflection_mm, dtype=float)
+    if record.shape != np.shape(elevation_m):
+        raise ValueError(f"the deflection record has {record.size} points, the profile {np.size(elevation_m)}")
     if fit_mask is None:
-        return measured, np.ones(measured.size, bool)
+        return record, np.ones(record.size, bool)
     mask = np.asarray(fit_mask)
-    if mask.shape != measured.shape or mask.dtype != bool:
-        raise ValueError(f"fit_mask must be a boolean array of {measured.size} points, got {mask.dtype} "
+    if mask.shape != record.shape or mask.dtype != bool:
+        raise ValueError(f"fit_mask must be a boolean array of {record.size} points, got {mask.dtype} "
                          f"{mask.shape}")
     if mask.sum() <= n_names + 2 or (~mask).sum() < 3:
         raise ValueError(f"fit_mask must leave more than {n_names + 2} points to fit and at least 3 to "
                          f"score, got {mask.sum()} and {(~mask).sum()}")
-    return measured, mask
+    return record, mask
 
 
 def holdout_masks(n_points: int, n_blocks: int = 2):

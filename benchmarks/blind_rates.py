@@ -6,6 +6,7 @@ Clopper-Pearson intervals against the issue's thresholds, the rates per kind, an
     PYTHONPATH=. python benchmarks/blind_rates.py [--seeds 40] [--bases 8] [--none-seeds 40]
                                                   [--damage-seeds 0] [--permutations 999] [--csv out.csv]
                                                   [--oracle] [--close] [--snr 1] [--kinds a,b]
+                                                  [--forms further]
 
 ``--bases B``: the effect and decoy folders of seed s are made from the no-effect folder of seed s mod B (each
 no-effect folder with strain gauges costs a back-calculation); 0 = every seed its own. The no-effect trials
@@ -21,6 +22,8 @@ candidates carrying the carrier), and the hits of the trace are printed per kind
 the held-out cut is printed per kind beside the cut that removing the planted effect itself gives (on average
 about `blind.expected_planted_cut`: 29 % at a signal-to-noise ratio of 1, so the 30 % asked for needs more than
 1.02). The folders are closed as ``residuals DIR --close --alpha 0.01`` closes them (at ``--permutations``).
+``--forms further``: the effects take the forms of `blind.FURTHER_FORMS` (a bump, a V, a ramp, a logarithm)
+instead of `blind.FORMS`, forms the tracer's rates above were not measured on (or a comma-separated list).
 """
 
 from __future__ import annotations
@@ -51,10 +54,17 @@ def main() -> None:
     ap.add_argument("--csv", default=None, help="write every trial to this CSV")
     ap.add_argument("--oracle", action="store_true", help="also the hits of a trace told the truth")
     ap.add_argument("--close", action="store_true", help="also the held-out cut of residuals --close")
+    ap.add_argument("--forms", default="default",
+                    help="forms of the effects: default (blind.FORMS), further (blind.FURTHER_FORMS) or a "
+                         "comma-separated list")
     args = ap.parse_args()
 
     t0 = time.perf_counter()
-    kw = dict(n_permutations=args.permutations, snr=args.snr, oracle=args.oracle, close=args.close)
+    forms = {"default": blind.FORMS, "further": blind.FURTHER_FORMS}.get(args.forms, tuple(args.forms.split(",")))
+    unknown = sorted(set(forms) - set(blind.FORMS + blind.FURTHER_FORMS))
+    if unknown:
+        ap.error(f"--forms: {', '.join(unknown)} not among {', '.join(blind.FORMS + blind.FURTHER_FORMS)}")
+    kw = dict(n_permutations=args.permutations, snr=args.snr, oracle=args.oracle, close=args.close, forms=forms)
     none_tier = args.none_tier or args.tier or "strains"
     kinds = tuple(args.kinds.split(","))
     unknown = sorted(set(kinds) - set(blind.QUICK_KINDS))
@@ -76,7 +86,7 @@ def main() -> None:
         print(f"blind trials: {len(t)} folders, snr {args.snr}, {args.permutations} permutations, "
               f"{args.seeds} seeds x {len(kinds)} quick kinds (bases {args.bases or 'own'}, tier "
               f"{args.tier or 'own'}), {args.none_seeds} no-effect folders ({none_tier}), {args.damage_seeds} "
-              f"damage seeds")
+              f"damage seeds; forms {', '.join(forms)}")
         for over, title in ((False, "each observable's own p-values"),
                             (True, "the correction over the observables traced (Bonferroni)")):
             rates = blind.rate_table(t, by_kind=True, over_observables=over)

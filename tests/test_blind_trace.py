@@ -91,6 +91,37 @@ def test_the_planted_effect_has_the_stated_size_and_only_its_file_changes(tmp_pa
     assert truth["decoy"] == k.decoy and (truth["carrier"] == []) == k.decoy
 
 
+def test_the_further_forms_have_their_stated_shapes():
+    """Each of `FURTHER_FORMS` against its definition, read from the parameters it states in the carrier's unit
+    (x from 150 to 250 mm, so a fraction v of the range is 150 + 100 v)."""
+    x = np.linspace(150.0, 250.0, 2001)
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        f, p = blind._form(x, "bump", rng)
+        assert x[np.argmax(f)] == pytest.approx(p["centre"], abs=0.05) and f.max() == pytest.approx(1.0, abs=1e-6)
+        assert np.interp(p["centre"] + p["sd"], x, f) == pytest.approx(np.exp(-0.5), rel=1e-4)
+        assert 175.0 <= p["centre"] <= 225.0 and 10.0 <= p["sd"] <= 20.0
+        f, p = blind._form(x, "vshape", rng)
+        np.testing.assert_allclose(f, np.abs(x - p["vertex"]) / 100.0, atol=1e-12)
+        f, p = blind._form(x, "ramp", rng)
+        assert (f[x <= p["from"]] == 0).all() and (f[x >= p["to"]] == 1).all()
+        assert np.interp(0.5 * (p["from"] + p["to"]), x, f) == pytest.approx(0.5, abs=1e-3)
+        f, p = blind._form(x, "log", rng)
+        np.testing.assert_allclose(f, np.log((x - p["shift_origin"]) / p["scale"]), atol=1e-12)
+    with pytest.raises(ValueError, match="bump, vshape, ramp, log"):
+        blind._form(x, "spline", rng)
+
+
+def test_a_folder_with_a_further_form(tmp_path, base):
+    folder, truth = blind.write_blind(tmp_path / "blind", "suspension_profile", 3, base, forms=blind.FURTHER_FORMS)
+    assert truth["form"] in blind.FURTHER_FORMS
+    diff = pd.read_csv(folder / "suspension.csv").suspension_deflection_mm - pd.read_csv(
+        base / "suspension.csv").suspension_deflection_mm
+    assert diff.std(ddof=0) == pytest.approx(truth["effect_sd"], rel=1e-3)
+    with pytest.raises(ValueError, match="expected some of threshold"):
+        blind.write_blind(tmp_path / "bad", "suspension_profile", 3, base, forms=("spline",))
+
+
 def test_oracle_sees_the_planted_effect_itself(tmp_path):
     """`oracle_trace`'s planted effect is what the generator added (its standard deviation over the rows is the
     truth's effect_sd); its partial R² is the closed form with one mean per wheel path removed; a strong effect

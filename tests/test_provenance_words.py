@@ -5,16 +5,13 @@ the closing chapter's figures) never calls its series measured. The folder's own
 import json
 import re
 
-import matplotlib
+import matplotlib.pyplot as plt
+from matplotlib.text import Text
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.text import Text  # noqa: E402
-
-from wlppm.cli import main  # noqa: E402
-from wlppm.study import closing_the_loop as cl  # noqa: E402
-from wlppm.study.observables import OBSERVABLE_FILES, nominal_run, observation  # noqa: E402
-from wlppm.study.residuals import plot_trace, residual_report  # noqa: E402
+from wlppm.cli import main
+from wlppm.study import closing_the_loop as cl
+from wlppm.study.observables import OBSERVABLE_FILES, nominal_run, observation
+from wlppm.study.residuals import plot_trace, residual_report
 
 MEASURED = re.compile("measured", re.IGNORECASE)
 

@@ -57,3 +57,25 @@ def test_the_same_table_gives_the_same_page():
     assert first == again
     assert table(df, caption="B").to_html() != first  # another table of the page gets other element ids
     assert table(pd.DataFrame({"a": [1.0, 3.0]}), caption="A").to_html() != first
+
+
+def test_a_caption_is_text_not_markup():
+    """A caption's "<" and "&" reach the page as the characters (an HTML parser reads them back), so "p<0.01"
+    is not taken for a tag and lost."""
+    from html.parser import HTMLParser
+
+    class Caption(HTMLParser):
+        inside, text = False, ""
+
+        def handle_starttag(self, tag, attrs):
+            self.inside |= tag == "caption"
+
+        def handle_endtag(self, tag):
+            self.inside &= tag != "caption"
+
+        def handle_data(self, data):
+            self.text += data if self.inside else ""
+
+    parser = Caption(convert_charrefs=True)
+    parser.feed(table(pd.DataFrame({"a": [1.0]}), caption="Named at p<0.01 & <b>not</b> bold").to_html())
+    assert parser.text == "Named at p<0.01 & <b>not</b> bold"

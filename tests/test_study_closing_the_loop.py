@@ -6,6 +6,7 @@ import sys
 import types
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from wlppm import data
@@ -41,3 +42,24 @@ def test_null_check_floor_is_the_nominal_error_on_the_no_effect_twin(tmp_path):
     assert nc.p_value == nc.table.at["basecourse_thickness", "p_value"] and set(nc.table.status) == {"ok"}
     with pytest.raises(ValueError, match="could not be computed on the no-effect twin"):
         study.null_check(d, "strains", tmp_path / "twin2", n_permutations=9)
+
+
+def _trials(kind_hits) -> pd.DataFrame:
+    """Hand-made blind trials: (kind, trace passes, told the carrier passes, told the planted effect passes)."""
+    return pd.DataFrame([{"kind": k, "decoy": False, "success_over_observables": m, "oracle_carrier_hit": c,
+                          "oracle_planted_hit": p} for k, m, c, p in kind_hits])
+
+
+def test_further_forms_text_counts_by_hand():
+    further = _trials([("thickness_station", True, True, True), ("strain_station", False, False, True),
+                       ("strain_gauge", False, True, True), ("suspension_path", True, True, True)])
+    seen = _trials([("thickness_station", True, True, True), ("strain_station", False, False, False),
+                    ("strain_gauge", False, False, True), ("suspension_path", False, True, True)])
+    text = study.further_forms_text(further, seen)
+    assert text.startswith("On these forms the trace passes 2/4 (7% to 93%), told the carrier 3/4 (19% to 99%) and "
+                           "told the planted effect 4/4 (40% to 100%). On the same kinds and seeds with the four "
+                           "forms above: 1/4 (1% to 81%), 2/4 (7% to 93%) and 3/4 (19% to 99%).")
+    assert "passes 1 folder more than on the forms" in text and "the strain kinds hold 2 of its 2 misses" in text
+    assert "as many folders as" in study.further_forms_text(further, further)
+    assert "it misses none here" in study.further_forms_text(further.assign(success_over_observables=True), seen)
+    assert "2 folders fewer than" in study.further_forms_text(seen.assign(success_over_observables=False), further)

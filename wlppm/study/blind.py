@@ -1,10 +1,11 @@
 """Blind trials of the residual tracer: effects the package was never told about (issue 10).
 
-A *blind folder* is a ``python -m wlppm synthesize --effect none`` folder (`base_folder`) into whose measured
+A *blind folder* is a ``python -m wlppm synthesize --effect none`` folder (`base_folder`) into whose data
 series this module adds one effect of its own, written here and independent of `wlppm.synthetic`'s five:
 
 - other **functional forms** of a carrier x (`FORMS`): a threshold (a step or a hinge at a random break), a
-  power of x, an exponential, a sinusoid over x's range;
+  power of x, an exponential, a sinusoid over x's range; and, for a check on forms the rates were not measured
+  on, `FURTHER_FORMS` (a bump, a V, a ramp, a logarithm);
 - other **carriers**: any station property (thickness, modulus, chainage), the initial profile at a point
   (elevation, slope, curvature), the mean asphalt temperature of an interval between epochs;
 - **gauge-specific** and **path-specific** effects (one gauge type, one wheel path), **interactions** (the
@@ -15,7 +16,7 @@ series this module adds one effect of its own, written here and independent of `
 
 The effect's amplitude is set from the signal-to-noise ratio `snr`: the standard deviation of the effect over
 the observable's rows is ``snr`` times that of the nominal model's residual on the no-effect folder (noise and
-the model's own approximations). The effect changes measured series only (strains, suspension deflection,
+the model's own approximations). The effect changes the data series only (strains, suspension deflection,
 basecourse thickness, rut depth, later profiles), never an input of the nominal model, so the nominal run of
 the no-effect folder is the nominal run of every blind folder made from it (`blind_trial` reuses it).
 
@@ -28,7 +29,7 @@ end. `blind_trial` runs `wlppm.study.residuals.residual_reports` (the public API
 - **wrong cause**: some observable has a selected candidate at p < `LEVEL` that is not the effect: one that
   carries none of the terms, nor does any of its aliases (the candidates the trace reports as not separable
   from it in this data: the named cause is that set, issue 10's rule for confounded candidates), or one named
-  in an observable of another measured file (a named carrier in a sibling view of the same file, such as the
+  in an observable of another data file (a named carrier in a sibling view of the same file, such as the
   station x epoch panel of the rut depths, is the same effect seen twice); **wrong cause, strict**: the same
   without the aliases, the named candidate alone judged;
 - **decoy named** (decoy kinds): any candidate of any observable at p < `LEVEL`;
@@ -82,6 +83,10 @@ STATION_CARRIERS = ("asphalt_thickness_mm", "basecourse_thickness_mm", "asphalt_
 #: the initial profile at a point (named as `wlppm.study.observables` names its candidates)
 PROFILE_CARRIERS = ("initial_elevation_mm", "initial_slope_mm_per_m", "initial_curvature_mm_per_m2")
 FORMS = ("threshold", "power", "exponential", "sinusoid")
+#: forms the benchmark's own rates were not measured on, to check that the trace generalises beyond `FORMS`
+#: (``write_blind(..., forms=FURTHER_FORMS)``, ``benchmarks/blind_rates.py --forms further``): a narrow bump, a
+#: V about a random point, a ramp between two breaks, and a logarithm
+FURTHER_FORMS = ("bump", "vshape", "ramp", "log")
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -110,7 +115,20 @@ def _form(x: np.ndarray, form: str, rng: np.random.Generator) -> tuple[np.ndarra
         cycles, phase = float(rng.uniform(0.75, 1.5)), float(rng.uniform(0, 2 * np.pi))
         return np.sin(2 * np.pi * cycles * u + phase), {"period": (hi - lo) / cycles, "phase_rad": phase,
                                                          "origin": lo}
-    raise ValueError(f"unknown form {form!r}; expected one of {', '.join(FORMS)}")
+    at = lambda v: lo + v * (hi - lo)  # noqa: E731  (a fraction of the range in x's unit)
+    if form == "bump":
+        centre, width = float(rng.uniform(0.25, 0.75)), float(rng.uniform(0.1, 0.2))
+        return np.exp(-0.5 * ((u - centre) / width) ** 2), {"centre": at(centre), "sd": width * (hi - lo)}
+    if form == "vshape":
+        centre = float(rng.uniform(0.3, 0.7))
+        return np.abs(u - centre), {"vertex": at(centre)}
+    if form == "ramp":
+        a = float(rng.uniform(0.15, 0.45))
+        b = a + float(rng.uniform(0.25, 0.4))
+        return np.clip((u - a) / (b - a), 0.0, 1.0), {"from": at(a), "to": at(b)}
+    if form == "log":
+        return np.log(u + 0.02), {"shift_origin": lo - 0.02 * (hi - lo), "scale": hi - lo}
+    raise ValueError(f"unknown form {form!r}; expected one of {', '.join(FORMS + FURTHER_FORMS)}")
 
 
 def _scaled(f: np.ndarray, on: np.ndarray, target_sd: float, rng: np.random.Generator, centre=None) -> np.ndarray:
@@ -136,7 +154,7 @@ def _periodic_field(rng: np.random.Generator, position: np.ndarray, length: floa
 
 
 # --------------------------------------------------------------------------------------------------------------
-# carriers on the rows of each measured file (computed here from the files, not by the package's candidates)
+# carriers on the rows of each data file (computed here from the files, not by the package's candidates)
 
 
 def _station_values(d, keys: pd.DataFrame) -> pd.DataFrame:
@@ -174,7 +192,8 @@ def _interval_mean_temperature(d, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class BlindKind:
     """One kind of blind effect: the observable it shows in, the tier of its no-effect folder, whether it is a
-    decoy (no carrier in the folder), and `make(d, rng, target_sd) -> ({file: table}, truth)`."""
+    decoy (no carrier in the folder), and `make(d, rng, target_sd, forms) -> ({file: table}, truth)` (`forms`:
+    the functional forms to draw from; `drawn_form`: whether the kind draws its form from them)."""
 
     name: str
     observable: str
@@ -182,6 +201,7 @@ class BlindKind:
     description: str
     make: object
     decoy: bool = False
+    drawn_form: bool = True
 
 
 def _strain_rows(d):
@@ -190,21 +210,21 @@ def _strain_rows(d):
     return s, on
 
 
-def _strain_station(d, rng, target_sd):
+def _strain_station(d, rng, target_sd, forms=FORMS):
     s, on = _strain_rows(d)
     st = _station_values(d, s)
-    carrier, form = str(rng.choice(STATION_CARRIERS)), str(rng.choice(FORMS))
+    carrier, form = str(rng.choice(STATION_CARRIERS)), str(rng.choice(forms))
     f, params = _form(st[carrier].to_numpy(float), form, rng)
     s["strain_microstrain"] += _scaled(f, on, target_sd, rng)
     return {"strains.csv": s}, {"carrier": [carrier], "form": form, "parameters": params}
 
 
-def _strain_gauge(d, rng, target_sd):
+def _strain_gauge(d, rng, target_sd, forms=FORMS):
     s, on = _strain_rows(d)
     counts = s[on].gauge.value_counts()
     gauge = str(rng.choice(sorted(counts[counts >= 6].index)))
     st = _station_values(d, s)
-    carrier, form = str(rng.choice(STATION_CARRIERS)), str(rng.choice(FORMS))
+    carrier, form = str(rng.choice(STATION_CARRIERS)), str(rng.choice(forms))
     mine = (s.gauge == gauge).to_numpy()
     f, params = _form(st[carrier].to_numpy(float), form, rng)
     effect = _scaled(f, on & mine, target_sd * np.sqrt(on.sum() / (on & mine).sum()), rng)
@@ -212,7 +232,7 @@ def _strain_gauge(d, rng, target_sd):
     return {"strains.csv": s}, {"carrier": [gauge, carrier], "form": form, "parameters": {"gauge": gauge, **params}}
 
 
-def _strain_interaction(d, rng, target_sd):
+def _strain_interaction(d, rng, target_sd, forms=FORMS):
     s, on = _strain_rows(d)
     st = _station_values(d, s)
     a, b = (str(c) for c in rng.choice(STATION_CARRIERS, size=2, replace=False))
@@ -221,7 +241,7 @@ def _strain_interaction(d, rng, target_sd):
     return {"strains.csv": s}, {"carrier": [a, b], "form": "product of the standardised carriers", "parameters": {}}
 
 
-def _strain_decoy(d, rng, target_sd):
+def _strain_decoy(d, rng, target_sd, forms=FORMS):
     s, on = _strain_rows(d)
     hidden = {k: rng.normal() for k in sorted(set(zip(s.wheel_path, s.station)))}
     s["strain_microstrain"] += _scaled(np.array([hidden[k] for k in zip(s.wheel_path, s.station)]), on, target_sd, rng)
@@ -237,10 +257,10 @@ def _suspension_carriers(d, s):
     return out
 
 
-def _suspension_profile(d, rng, target_sd, one_path=False):
+def _suspension_profile(d, rng, target_sd, forms=FORMS, one_path=False):
     s = d.suspension.copy()
     on = np.ones(len(s), bool)
-    carrier, form = str(rng.choice(PROFILE_CARRIERS)), str(rng.choice(FORMS))
+    carrier, form = str(rng.choice(PROFILE_CARRIERS)), str(rng.choice(forms))
     x = _suspension_carriers(d, s)[carrier].to_numpy(float)
     terms, params = [carrier], {}
     if one_path and len(d.wheel_paths) > 1:
@@ -265,7 +285,7 @@ def _lap_decoy_values(d, keys: pd.DataFrame, position: str, rng) -> np.ndarray:
     return out
 
 
-def _suspension_decoy(d, rng, target_sd):
+def _suspension_decoy(d, rng, target_sd, forms=FORMS):
     s = d.suspension.copy()
     f = _lap_decoy_values(d, s, "distance_m", rng)
     s["suspension_deflection_mm"] += _scaled(f, np.ones(len(s), bool), target_sd, rng, centre=s.wheel_path.to_numpy())
@@ -273,7 +293,7 @@ def _suspension_decoy(d, rng, target_sd):
                                    "parameters": {}}
 
 
-def _thickness(d, rng, target_sd, decoy=False):
+def _thickness(d, rng, target_sd, forms=FORMS, decoy=False):
     st = d.stations.copy()
     on = np.ones(len(st), bool)
     if decoy:
@@ -281,7 +301,7 @@ def _thickness(d, rng, target_sd, decoy=False):
         truth = {"carrier": [], "form": "a hidden smooth field along the lap (not in the folder)", "parameters": {}}
     else:
         carrier = str(rng.choice([c for c in STATION_CARRIERS if c != "basecourse_thickness_mm"]))
-        form = str(rng.choice(FORMS))
+        form = str(rng.choice(forms))
         f, params = _form(st[carrier].to_numpy(float), form, rng)
         truth = {"carrier": [carrier], "form": form, "parameters": params}
     st["basecourse_thickness_mm"] += _scaled(f, on, target_sd, rng, centre=st.wheel_path.to_numpy())
@@ -293,21 +313,21 @@ def _growth(r: pd.DataFrame) -> np.ndarray:
     return (r.cycles / r.groupby("wheel_path").cycles.transform("max")).to_numpy(float)
 
 
-def _rut_station(d, rng, target_sd):
+def _rut_station(d, rng, target_sd, forms=FORMS):
     r = d.rutting.copy()
     last = (r.cycles == r.groupby("wheel_path").cycles.transform("max")).to_numpy()
     st = _station_values(d, r)
-    carrier, form = str(rng.choice(STATION_CARRIERS)), str(rng.choice(FORMS))
+    carrier, form = str(rng.choice(STATION_CARRIERS)), str(rng.choice(forms))
     f, params = _form(st[carrier].to_numpy(float), form, rng)
     r["rut_depth_mm"] += _growth(r) * _scaled(f, last, target_sd, rng, centre=r.wheel_path.to_numpy())
     return {"rutting.csv": r}, {"carrier": [carrier], "form": form, "parameters": params}
 
 
-def _rut_in_time(d, rng, target_sd, decoy=False):
+def _rut_in_time(d, rng, target_sd, forms=FORMS, decoy=False):
     """An extra rut increment per interval between epochs, the same at every station of a path: a form of the
     interval's mean asphalt temperature, or (decoy) a hidden smooth series over the intervals."""
     r = d.rutting.copy()
-    form = str(rng.choice(FORMS))
+    form = str(rng.choice(forms))
     extra = np.zeros(len(r))
     plan = []
     for wp in d.wheel_paths:
@@ -334,14 +354,14 @@ def _rut_in_time(d, rng, target_sd, decoy=False):
     return {"rutting.csv": r}, truth
 
 
-def _profile_change(d, rng, target_sd, decoy=False):
+def _profile_change(d, rng, target_sd, forms=FORMS, decoy=False):
     p = d.profiles.copy()
     last = (p.cycles == p.groupby("wheel_path").cycles.transform("max")).to_numpy()
     if decoy:
         f = _lap_decoy_values(d, p, "distance_m", rng)
         truth = {"carrier": [], "form": "a hidden smooth field along the lap (not in the folder)", "parameters": {}}
     else:
-        carrier, form = str(rng.choice(PROFILE_CARRIERS)), str(rng.choice(FORMS))
+        carrier, form = str(rng.choice(PROFILE_CARRIERS)), str(rng.choice(forms))
         x = np.zeros(len(p))
         for wp in d.wheel_paths:
             m = (p.wheel_path == wp).to_numpy()
@@ -357,32 +377,34 @@ KINDS = {k.name: k for k in (
     BlindKind("strain_gauge", "strains", "strains", "a form of a station property on one gauge type only",
               _strain_gauge),
     BlindKind("strain_interaction", "strains", "strains", "the product of two station properties",
-              _strain_interaction),
+              _strain_interaction, drawn_form=False),
     BlindKind("strain_decoy", "strains", "strains", "a hidden value per station", _strain_decoy, decoy=True),
     BlindKind("suspension_profile", "suspension_deflection", "suspension",
               "a form of the initial profile at the point", _suspension_profile),
     BlindKind("suspension_path", "suspension_deflection", "suspension",
               "a form of the initial profile on one wheel path only",
-              lambda d, rng, sd: _suspension_profile(d, rng, sd, one_path=True)),
+              lambda d, rng, sd, forms=FORMS: _suspension_profile(d, rng, sd, forms, one_path=True)),
     BlindKind("suspension_decoy", "suspension_deflection", "suspension", "a hidden smooth field along the lap",
               _suspension_decoy, decoy=True),
     BlindKind("thickness_station", "basecourse_thickness", "thickness", "a form of another station property",
               _thickness),
     BlindKind("thickness_decoy", "basecourse_thickness", "thickness", "a hidden smooth field along the lap",
-              lambda d, rng, sd: _thickness(d, rng, sd, decoy=True), decoy=True),
+              lambda d, rng, sd, forms=FORMS: _thickness(d, rng, sd, forms, decoy=True), decoy=True),
     BlindKind("rut_station", "rut_depth", "damage", "a form of a station property, growing with the cycles",
               _rut_station),
     BlindKind("rut_temperature", "rut_increment", "damage", "a form of the interval's mean asphalt temperature",
               _rut_in_time),
     BlindKind("rut_time_decoy", "rut_increment", "damage", "a hidden smooth series in time",
-              lambda d, rng, sd: _rut_in_time(d, rng, sd, decoy=True), decoy=True),
+              lambda d, rng, sd, forms=FORMS: _rut_in_time(d, rng, sd, forms, decoy=True), decoy=True),
     BlindKind("profile_point", "profile_change", "damage", "a form of the initial profile, growing with the cycles",
               _profile_change),
     BlindKind("profile_decoy", "profile_change", "damage", "a hidden smooth field along the lap, growing",
-              lambda d, rng, sd: _profile_change(d, rng, sd, decoy=True), decoy=True),
+              lambda d, rng, sd, forms=FORMS: _profile_change(d, rng, sd, forms, decoy=True), decoy=True),
 )}
 #: kinds whose no-effect folder has no damage files (quick to write and to run)
 QUICK_KINDS = tuple(k for k, v in KINDS.items() if v.tier != "damage")
+#: kinds whose effect takes a form drawn from `forms` (not a decoy, not a fixed product)
+FORM_KINDS = tuple(k for k, v in KINDS.items() if v.drawn_form and not v.decoy)
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -434,12 +456,16 @@ def noise_sd(d, observable: str, run) -> float:
     return float(observation(d, observable, run)["residual"].std())
 
 
-def write_blind(out_dir, kind: str, seed: int, base, *, snr: float = 1.0, run=None) -> tuple[Path, dict]:
+def write_blind(out_dir, kind: str, seed: int, base, *, snr: float = 1.0, run=None,
+                forms=FORMS) -> tuple[Path, dict]:
     """Copy no-effect folder `base` to `out_dir` with a blind effect of `kind` (`KINDS`, or ``"none"``) drawn
-    by `seed` at signal-to-noise ratio `snr`; write the truth to ``<out_dir>.truth.json`` (outside the folder)
-    and return (folder, truth)."""
+    by `seed` at signal-to-noise ratio `snr`, its form drawn from `forms` (`FORMS`, `FURTHER_FORMS`); write the
+    truth to ``<out_dir>.truth.json`` (outside the folder) and return (folder, truth)."""
     if kind != "none" and kind not in KINDS:
         raise ValueError(f"unknown blind kind {kind!r}; expected 'none' or one of {', '.join(KINDS)}")
+    unknown = [f for f in forms if f not in FORMS + FURTHER_FORMS]
+    if unknown or not len(forms):
+        raise ValueError(f"forms {list(forms)}: expected some of {', '.join(FORMS + FURTHER_FORMS)}")
     d, run = base_run(base) if run is None else (data.load(base), run)
     out = Path(out_dir)
     shutil.rmtree(out, ignore_errors=True)
@@ -450,7 +476,7 @@ def write_blind(out_dir, kind: str, seed: int, base, *, snr: float = 1.0, run=No
         k = KINDS[kind]
         rng = np.random.default_rng([int(seed), 1010])
         sd = snr * noise_sd(d, k.observable, run)
-        tables, planted = k.make(d, rng, sd)
+        tables, planted = k.make(d, rng, sd, forms)
         for name, df in tables.items():
             (out / name).write_text(df.to_csv(index=False, float_format="%.6g", lineterminator="\n"))
         truth.update(planted, observable=k.observable, decoy=k.decoy, description=k.description, effect_sd=sd)
@@ -616,7 +642,7 @@ def close_score(d, truth: dict, reports: dict, run, *, seed: int = 0) -> dict:
 def blind_trial(seed: int, kind: str, *, base_seed: int | None = None, snr: float = 1.0,
                 n_permutations: int = 999, workdir=None, cache_dir=None, observables=None,
                 none_tier: str = "strains", tier: str | None = None, oracle: bool = False,
-                close: bool = False) -> dict:
+                close: bool = False, forms=FORMS) -> dict:
     """One blind trial: a blind folder of `kind` drawn by `seed` (its no-effect folder made with `base_seed`,
     default `seed`), traced by `residual_reports` (every observable the folder has, unless `observables`;
     ``n_permutations``: 999 by default, so p-values near 0.01 are resolved: with 199 draws p < 0.01 needs the
@@ -629,6 +655,8 @@ def blind_trial(seed: int, kind: str, *, base_seed: int | None = None, snr: floa
     ``oracle``: also the yardsticks of `oracle_trace`, as ``oracle_<field>``, and whether each would pass the
     correction over the observables (``oracle_planted_hit``, ``oracle_carrier_hit``: m p < `LEVEL`).
     ``close``: also `close_score` (``residuals --close`` on the truth's observable, beside the planted cut).
+    ``forms``: the functional forms the effect is drawn from (`FORMS`; `FURTHER_FORMS` for forms the rates
+    were not measured on).
     Returns the truth's kind, observable, carrier and form, the `score` fields judged on each observable's own
     p-values, and the same fields suffixed ``_over_observables`` judged on the correction over the observables
     traced (`SCORES`)."""
@@ -639,7 +667,7 @@ def blind_trial(seed: int, kind: str, *, base_seed: int | None = None, snr: floa
     base = base_folder(seed if base_seed is None else base_seed, tier, cache_dir)
     d0, run = base_run(base)
     work = Path(workdir) if workdir is not None else Path(tempfile.mkdtemp(prefix="wlppm-blind-"))
-    folder, _ = write_blind(work / f"{kind}-{seed}", kind, seed, base, snr=snr, run=run)
+    folder, _ = write_blind(work / f"{kind}-{seed}", kind, seed, base, snr=snr, run=run, forms=forms)
     d = data.load(folder)
     reports = residual_reports(d, run, observables=observables, seed=int(seed), n_permutations=n_permutations,
                                alpha=LEVEL)

@@ -478,6 +478,44 @@ def book_trials(n_seeds: int, n_none: int, mystery_seed: int) -> tuple[pd.DataFr
                         cache.cache_dir("closing_the_loop"))
 
 
+def further_trials(n_seeds: int, mystery_seed: int) -> pd.DataFrame:
+    """`book_trials`' effect folders of the kinds that draw a form (`blind.FORM_KINDS`, quick ones), with the
+    effect's form drawn from `blind.FURTHER_FORMS` instead (forms the candidate rules were not written for), with
+    the yardsticks. Kept like `cached_reports`."""
+    kinds = tuple(k for k in blind.FORM_KINDS if k in blind.QUICK_KINDS)
+
+    def compute():
+        return blind.blind_trials(range(n_seeds), kinds, none_seeds=[], bases=[mystery_seed], oracle=True,
+                                  forms=blind.FURTHER_FORMS)
+
+    return cache.cached("further_trials", (int(n_seeds), int(mystery_seed), blind.FURTHER_FORMS), compute,
+                        cache.cache_dir("closing_the_loop"))
+
+
+def further_forms_text(further: pd.DataFrame, seen: pd.DataFrame) -> str:
+    """The reading of `further_trials` beside the same kinds and seeds with the forms of `blind.FORMS` (`seen`):
+    the hits of the trace and of the two told traces, over the observables, each with its exact interval."""
+    new, old = (blind.oracle_table(t).set_index("kind").loc["all"] for t in (further, seen))
+
+    def share(row, key):
+        return blind.share_text([int(row[key])], [int(row["folders"])], [row[f"{key}_low"]],
+                                [row[f"{key}_high"]])[0]
+
+    diff = int(new["method"] - old["method"])
+    than = ("as many folders as" if diff == 0 else
+            f"{abs(diff)} folder{'s' if abs(diff) > 1 else ''} {'more' if diff > 0 else 'fewer'} than")
+    strains = further[further.kind.str.startswith("strain")]
+    misses = int(new["folders"] - new["method"])
+    where = (f"the strain kinds hold {int((~strains.success_over_observables.astype(bool)).sum())} of its {misses} "
+             "misses here" if misses else "it misses none here")
+    return (f"On these forms the trace passes {share(new, 'method')}, told the carrier {share(new, 'carrier')} and "
+            f"told the planted effect {share(new, 'planted')}. On the same kinds and seeds with the four forms "
+            f"above: {share(old, 'method')}, {share(old, 'carrier')} and {share(old, 'planted')}. The trace passes "
+            f"{than} on the forms its candidates were written with; {where}. These are {int(new['folders'])} "
+            "folders made from one no-effect folder; `benchmarks/blind_rates.py --oracle --forms further` runs many "
+            "more.")
+
+
 def close_cut_table(trials: pd.DataFrame):
     """`blind.close_table` as a page table: per kind, the held-out cut of ``residuals --close`` on the truth's
     observable beside the cut of removing the planted effect itself."""
@@ -498,15 +536,16 @@ def close_cut_table(trials: pd.DataFrame):
                                 "check")
 
 
-def yardstick_table(trials: pd.DataFrame):
+def yardstick_table(trials: pd.DataFrame, caption: str | None = None):
     """`blind.oracle_table` as a page table: per kind, the method's hits beside those of a trace told the carrier
-    or the planted effect, judged over the observables."""
+    or the planted effect, judged over the observables; `caption` leads the default caption's reading."""
     t = blind.oracle_table(trials)
     t["kind"] = t["kind"].str.replace("_", " ")
     for key in ("method", "carrier", "planted"):
         t[key] = blind.share_text(t[key], t.folders, t[f"{key}_low"], t[f"{key}_high"])
     return report.table(t, {"kind": "kind", "folders": "folders", "method": "the trace", "carrier": "told the carrier",
                             "planted": "told the planted effect"},
-                        caption="Folders whose planted carrier is named first at p < 0.01, each p multiplied by the "
-                                "number of the folder's observables (Bonferroni): hits/folders (95 % Clopper–Pearson "
-                                "interval); synthetic folders, a recovery check")
+                        caption=(f"{caption}: folders" if caption else "Folders") + " whose planted carrier is "
+                                "named first at p < 0.01, each p multiplied by the number of the folder's observables "
+                                "(Bonferroni): hits/folders (95 % Clopper–Pearson interval); synthetic folders, a "
+                                "recovery check")

@@ -1,4 +1,4 @@
-"""The damage chapter (book/damage.ipynb): the whole-life run against the measurements — mismatch tables, the
+"""The damage chapter (book/damage.ipynb): the whole-life run against the data — mismatch tables, the
 steel/air wear ratio, the rut residual traced by layer, the closing of the rut loop with a granular
 permanent-deformation sub-model — and the figures of a whole-life run.
 
@@ -293,7 +293,7 @@ def granular_prediction(blocks, beta_s1, rho_factor, water_content_percent=5.0) 
 
 
 def fit_rut_models(d, nominal, train_max_cycles, rho_grid=np.logspace(-3, 3, 25), wheel_path=None) -> dict:
-    """Fit, on the rut measurements up to `train_max_cycles`, (a) the Collop–Cebon layers with their
+    """Fit, on the rut depths of rutting.csv up to `train_max_cycles`, (a) the Collop–Cebon layers with their
     coefficients refitted: rut = c_a·asphalt + c_s·subgrade, and (b) the same plus the Tseng–Lytton basecourse
     law: + β_s1·basecourse(ρ-factor). The layer deformations are those of the nominal run (asphalt flow and the
     subgrade law scale exactly with c_a and c_s; the basecourse law is re-integrated on the nominal run's
@@ -307,7 +307,7 @@ def fit_rut_models(d, nominal, train_max_cycles, rho_grid=np.logspace(-3, 3, 25)
     c = rc.index.get_level_values("cycles")
     train = rc[(c > 0) & (c <= train_max_cycles)]
     if len(train) < 4:
-        raise ValueError(f"too few rut measurements (n={len(train)}) up to {train_max_cycles} cycles to fit")
+        raise ValueError(f"too few rut depths in rutting.csv (n={len(train)}) up to {train_max_cycles} cycles to fit")
     y = train["data"].to_numpy()
     base = np.column_stack([train.rut_asphalt_mm, train.rut_subgrade_mm])
     coef, _ = nnls(base, y)
@@ -1071,7 +1071,7 @@ def _loop_epochs(d):
     epochs = epochs[epochs > 0]
     train = epochs[epochs <= 0.5 * epochs[-1]] if len(epochs) else epochs
     if len(train) < 2 or len(train) == len(epochs):
-        return "rut measurements at two or more epochs in each half of the test"
+        return "rut depths at two or more epochs in each half of the test"
     return None
 
 

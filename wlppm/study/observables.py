@@ -436,7 +436,7 @@ OBSERVABLE_NULL = {
     "suspension_deflection": "lap", "profile_change": "lap", "rut_depth_panel": "lap", "profile_change_panel": "lap",
 }
 NULLS = ("lap", "wheel_path", "exchangeable")
-#: the data file each observable's measurements come from (for its provenance label)
+#: the data file each observable's rows come from (for its provenance label)
 OBSERVABLE_FILES = {
     "basecourse_thickness": "stations.csv", "rut_depth": "rutting.csv", "rut_increment": "rutting.csv",
     "strains": "strains.csv", "suspension_deflection": "suspension.csv", "profile_change": "profiles.csv",

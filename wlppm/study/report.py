@@ -20,6 +20,7 @@ same declarations (`wlppm.study.registry`).
 from __future__ import annotations
 
 import hashlib
+import html
 import math
 import re
 from dataclasses import dataclass, field
@@ -100,8 +101,8 @@ def table(df: pd.DataFrame, columns: dict | None = None, *, digits: int | dict =
     styler = shown.style.format(fmt).hide(axis="index")
     # the element ids are made from the content instead of pandas' random ones, so two builds give the same page
     styler = styler.set_uuid(hashlib.sha1(f"{caption}\n{shown.to_csv()}".encode()).hexdigest()[:10])
-    if caption:
-        styler = styler.set_caption(typeset(caption))
+    if caption:  # escaped: the caption is text ("p < 0.01", "a<b" or "&" must not be read as markup)
+        styler = styler.set_caption(html.escape(typeset(caption), quote=False))
     return styler
 
 

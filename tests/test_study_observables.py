@@ -56,7 +56,9 @@ def _rut_run(d, planted_mm_per_mm: float, rng):
 
 def test_rut_depth_candidates_trace_a_planted_effect(folder):
     run, meas = _rut_run(folder, 0.15, np.random.default_rng(0))
-    d = dataclasses.replace(folder, rutting=meas)
+    # rutting.csv made here, with a provenance entry as the loader requires of a file in a folder
+    prov = {**folder.metadata["provenance"], "rutting.csv": {"status": "reconstructed"}}
+    d = dataclasses.replace(folder, rutting=meas, metadata={**folder.metadata, "provenance": prov})
     obs = observation(d, "rut_depth", run)
     assert len(obs) == len(d.stations)
     st = d.stations.set_index(["wheel_path", "station"]).sort_index()

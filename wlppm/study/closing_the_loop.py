@@ -504,10 +504,10 @@ def further_forms_text(further: pd.DataFrame, seen: pd.DataFrame) -> str:
     diff = int(new["method"] - old["method"])
     than = ("as many folders as" if diff == 0 else
             f"{abs(diff)} folder{'s' if abs(diff) > 1 else ''} {'more' if diff > 0 else 'fewer'} than")
-    strains = further[further.kind.str.startswith("strain")]
+    strains = blind.oracle_table(further[further.kind.str.startswith("strain")]).set_index("kind").loc["all"]
     misses = int(new["folders"] - new["method"])
-    where = (f"the strain kinds hold {int((~strains.success_over_observables.astype(bool)).sum())} of its {misses} "
-             "misses here" if misses else "it misses none here")
+    where = (f"the strain kinds hold {int(strains['folders'] - strains['method'])} of its {misses} misses here"
+             if misses else "it misses none here")
     return (f"On these forms the trace passes {share(new, 'method')}, told the carrier {share(new, 'carrier')} and "
             f"told the planted effect {share(new, 'planted')}. On the same kinds and seeds with the four forms "
             f"above: {share(old, 'method')}, {share(old, 'carrier')} and {share(old, 'planted')}. The trace passes "

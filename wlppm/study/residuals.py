@@ -29,12 +29,6 @@ SIGN_CONVENTION = ("bias = mean(prediction - data), so bias < 0 is an under-pred
                    "residual = data - prediction (what the candidates explain)")
 
 
-def _series(d, file: str) -> str:
-    """'rutting.csv (reconstructed)': the file an observable reads and its provenance status."""
-    status = d.metadata.get("provenance", {}).get(file, {}).get("status", "provenance not stated")
-    return f"{file} ({status})"
-
-
 def residual_report(d, observable: str, run=None, *, seed: int = 0, n_permutations: int = 1999,
                     alpha: float = 0.05, null: str | None = None, candidates: str = "systematic",
                     influence: bool = True) -> dict:
@@ -44,12 +38,12 @@ def residual_report(d, observable: str, run=None, *, seed: int = 0, n_permutatio
     a lap, blocks in time, the panel null, studentised rows), or one of the older `NULLS` (lap, wheel_path,
     exchangeable). ``candidates``: "systematic" (default: the candidate set built by rule,
     `tracing_plan.systematic_candidates`) or "basic" (the builder's columns only).
-    Returns ``{"observable", "unit", "null", "series" (the file and its provenance status), "scheme" (the documented scheme as a dict, or None), "errors":
-    DataFrame, "trace": DataFrame, "summary": str, "frame": DataFrame, "rows": str, "n_candidates",
-    "catalogue", "traced": DataFrame}`` (frame: data, predicted, residual and the builder's candidates, row by row;
-    traced: the residual that was traced, as ``residual``, beside the candidate set it was traced on; rows:
-    which rows are compared, `rows_used`; catalogue: what each systematic candidate was built from,
-    `build_candidates`).
+    Returns ``{"observable", "unit", "null", "series" (the file and its provenance status), "scheme" (the
+    documented scheme as a dict, or None), "errors": DataFrame, "trace": DataFrame, "summary": str, "frame":
+    DataFrame, "rows": str, "n_candidates", "catalogue", "traced": DataFrame}`` (frame: data, predicted,
+    residual and the builder's candidates, row by row; traced: the residual that was traced, as ``residual``,
+    beside the candidate set it was traced on; rows: which rows are compared, `rows_used`; catalogue: what each
+    systematic candidate was built from, `build_candidates`).
     """
     if candidates not in ("systematic", "basic"):
         raise ValueError(f"candidates={candidates!r}: expected 'systematic' or 'basic'")
@@ -73,8 +67,10 @@ def residual_report(d, observable: str, run=None, *, seed: int = 0, n_permutatio
             residual, cand, observable, systematic=candidates == "systematic", seed=seed,
             n_permutations=n_permutations, alpha=alpha, influence=influence)
     frame = pd.DataFrame({"data": values, "predicted": predicted, "residual": residual}).join(cand)
+    file = OBSERVABLE_FILES[observable]
     return {"observable": observable, "unit": OBSERVABLE_UNITS[observable], "null": null,
-            "series": _series(d, OBSERVABLE_FILES[observable]), "scheme": None if scheme is None else scheme.as_dict(), "errors": errors, "trace": traced,
+            "series": f"{file} ({d.label(file)})", "scheme": None if scheme is None else scheme.as_dict(),
+            "errors": errors, "trace": traced,
             "summary": traced.attrs["summary"], "frame": frame, "rows": rows_used(d, observable, traced.attrs["n"]),
             "n_candidates": int(traced.attrs["n_candidates"]), "catalogue": traced_cand.attrs.get("catalogue"),
             "traced": traced_cand.assign(residual=traced_res)}
@@ -400,7 +396,8 @@ def format_report(rep: dict, wide: bool = False) -> str:
     if not wide:
         used = used.head(15)
     family = rep.get("family")
-    lines = [f"rows: {rep['rows']}", f"data: {rep['series']}", f"sign: {SIGN_CONVENTION}", f"\nerror of the nominal model ({rep['unit']}):",
+    lines = [f"rows: {rep['rows']}", f"data: {rep['series']}", f"sign: {SIGN_CONVENTION}",
+             f"\nerror of the nominal model ({rep['unit']}):",
              rep["errors"].to_string(float_format=lambda v: f"{v:.4g}"),
              f"\nnull: {t.attrs['null_description']}" + (f" ({rep['scheme']['why']})" if rep.get("scheme") else ""),
              f"candidates: {rep.get('n_candidates', t.attrs['n_candidates'])} in this observable's family"
